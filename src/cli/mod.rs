@@ -1,0 +1,170 @@
+//! Command-line definitions (clap derive) and dispatch; one file per
+//! subcommand. Nothing here computes anything the library could.
+
+mod convert;
+mod fmt;
+mod lint;
+mod render;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "scenetool",
+    version,
+    about = "Lint, format, convert and render scenes of a classic positional ray-tracer format",
+    after_help = "Examples:\n  scenetool render                      render the built-in showcase scene\n  scenetool lint scene.scene            report every problem with line and column\n  scenetool fmt --in-place scene.scene  rewrite canonically, with field comments\n  scenetool convert bunny.obj           import a mesh as a ready-to-render scene\n  scenetool convert scene.scene -o scene.pov   export to POV-Ray SDL\n\nExit status: 0 ok, 1 findings or failed check, 2 usage, I/O or unsupported input."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Validate scene files and report every problem.
+    #[command(
+        after_help = "Examples:\n  scenetool lint a.scene b.scene\n  scenetool lint --format json - < a.scene"
+    )]
+    Lint(LintArgs),
+    /// Rewrite a scene canonically, with comments naming every field.
+    #[command(
+        after_help = "Examples:\n  scenetool fmt a.scene            print the canonical form\n  scenetool fmt --check a.scene    exit 1 if not formatted\n  scenetool fmt --in-place a.scene"
+    )]
+    Fmt(FmtArgs),
+    /// Render a scene with the built-in ray tracer.
+    #[command(
+        after_help = "Examples:\n  scenetool render                       the built-in showcase\n  scenetool render a.scene -o a.png --width 800\n  scenetool render a.scene -o a.exr      linear float output"
+    )]
+    Render(RenderArgs),
+    /// Import OBJ/glTF meshes, or export a scene to POV-Ray or glTF.
+    #[command(
+        after_help = "Examples:\n  scenetool convert bunny.obj -o bunny.scene\n  scenetool convert Duck.glb --as triangles\n  scenetool convert a.scene -o a.pov\n  scenetool convert a.scene -o a.glb"
+    )]
+    Convert(ConvertArgs),
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum OutputFormat {
+    Human,
+    Json,
+}
+
+#[derive(Args, Debug)]
+pub struct LintArgs {
+    /// Scene files; `-` reads standard input.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Output style.
+    #[arg(long, value_enum, default_value_t = OutputFormat::Human)]
+    pub format: OutputFormat,
+    /// Exit 1 on warnings too.
+    #[arg(long)]
+    pub deny_warnings: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct FmtArgs {
+    /// The scene file; `-` reads standard input.
+    pub file: PathBuf,
+    /// Exit 1 if the file is not already formatted; write nothing.
+    #[arg(long, conflicts_with_all = ["output", "in_place"])]
+    pub check: bool,
+    /// Write the result here instead of standard output.
+    #[arg(short, long, conflicts_with = "in_place")]
+    pub output: Option<PathBuf>,
+    /// Rewrite the file itself.
+    #[arg(long)]
+    pub in_place: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// The scene file; without one, the built-in showcase scene.
+    pub scene: Option<PathBuf>,
+    /// Output image: .png (8-bit), .exr or .pfm (linear float).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Image width in pixels (default 640).
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Image height in pixels (default: width * H / W).
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Bound on secondary-ray recursion whatever the threshold says.
+    #[arg(long)]
+    pub max_depth: Option<u32>,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub quiet: bool,
+    /// Print ray counts, phase times and the NaN/Inf sample count.
+    #[arg(long)]
+    pub stats: bool,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MeshAs {
+    Polyhedron,
+    Triangles,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ExportFormat {
+    Pov,
+    Gltf,
+    Glb,
+}
+
+#[derive(Args, Debug)]
+pub struct ConvertArgs {
+    /// A mesh (.obj, .gltf, .glb) to import, or a .scene to export.
+    pub input: PathBuf,
+    /// Output file; for a mesh, defaults to INPUT with the .scene extension.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Import meshes as one polyhedron per mesh, or one triangle per face.
+    #[arg(long = "as", value_enum, default_value_t = MeshAs::Polyhedron)]
+    pub mesh_as: MeshAs,
+    /// Append the imported objects to this scene, keeping its header.
+    #[arg(long)]
+    pub into: Option<PathBuf>,
+    /// Overwrite an existing output file.
+    #[arg(long)]
+    pub force: bool,
+    /// Export format (default: from the output extension).
+    #[arg(long)]
+    pub to: Option<ExportFormat>,
+}
+
+/// How a subcommand ended when it ran to completion.
+pub enum Outcome {
+    /// Exit 0.
+    Clean,
+    /// Exit 1: errors found, a check failed.
+    Findings,
+}
+
+/// A subcommand that could not run (exit 2).
+pub type Failure = miette::Report;
+
+pub fn dispatch(cli: Cli) -> ExitCode {
+    let result = match cli.command {
+        Command::Lint(args) => lint::run(args),
+        Command::Fmt(args) => fmt::run(args),
+        Command::Render(args) => render::run(args),
+        Command::Convert(args) => convert::run(args),
+    };
+    match result {
+        Ok(Outcome::Clean) => ExitCode::SUCCESS,
+        Ok(Outcome::Findings) => ExitCode::from(1),
+        Err(report) => {
+            eprintln!("{report:?}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! Front ends for mesh formats: OBJ (tobj) and glTF (gltf) into a [`crate::Scene`].

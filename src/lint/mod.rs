@@ -1,0 +1,1 @@
+//! Checks on a parsed scene that go beyond what the parser enforces.

@@ -2,7 +2,10 @@
 //! subcommand. Nothing here computes anything the library could.
 
 mod convert;
+mod crosscheck;
+mod export;
 mod fmt;
+mod import;
 mod lint;
 mod render;
 
@@ -44,6 +47,9 @@ pub enum Command {
         after_help = "Examples:\n  scenetool convert bunny.obj -o bunny.scene\n  scenetool convert Duck.glb --as triangles\n  scenetool convert a.scene -o a.pov\n  scenetool convert a.scene -o a.glb"
     )]
     Convert(ConvertArgs),
+    /// Render a scene with the built-in tracer and with POV-Ray, and compare.
+    #[command(after_help = "Examples:\n  scenetool crosscheck a.scene --width 160 --out check/")]
+    Crosscheck(CrosscheckArgs),
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -141,6 +147,18 @@ pub struct ConvertArgs {
     pub to: Option<ExportFormat>,
 }
 
+#[derive(Args, Debug)]
+pub struct CrosscheckArgs {
+    /// The scene file.
+    pub scene: PathBuf,
+    /// Image width in pixels.
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Folder for both renders, the difference and the side-by-side image.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
 /// How a subcommand ended when it ran to completion.
 pub enum Outcome {
     /// Exit 0.
@@ -158,6 +176,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Command::Fmt(args) => fmt::run(args),
         Command::Render(args) => render::run(args),
         Command::Convert(args) => convert::run(args),
+        Command::Crosscheck(args) => crosscheck::run(args),
     };
     match result {
         Ok(Outcome::Clean) => ExitCode::SUCCESS,

@@ -1,1 +1,251 @@
 //! The built-in Whitted ray tracer.
+//!
+//! [`render`] takes a [`Scene`] exactly as `docs/format.md` defines it and
+//! returns a linear-light [`Image`]; [`write_image`] writes it as PNG, EXR or
+//! PFM by extension, atomically. `docs/renderer.md` explains the conventions
+//! (camera, offsets, CSG rules, depth control) in prose; the module docs
+//! below say the same next to the code.
+//!
+//! The pipeline of one render:
+//!
+//! ```text
+//! Scene ──world::World::build──▶ World (flattened leaves, cached inverse
+//!        (parallel mesh BVHs)        matrices, CSG post-order trees, mesh
+//!                                    BVHs, scene BVH + unbounded list)
+//! World ──parallel::render_rows──▶ per pixel: camera ray ─▶ integrator::Tracer
+//!                                      (Whitted: shadows, reflection, refraction)
+//! ```
+//!
+//! Design points:
+//! - closed `enum` dispatch over the eight primitive kinds, no trait objects;
+//! - `f64` for rays and analytic primitives, `f32` (watertight test, flat
+//!   SAH BVH, leaf-ordered triangles) inside polyhedra;
+//! - self-intersection offsets proportional to the magnitude of the hit
+//!   point (never one fixed epsilon);
+//! - no allocation per ray (per-thread scratch buffers);
+//! - bit-identical output for every thread count.
+
+pub mod accel;
+pub mod camera;
+pub mod film;
+pub mod geometry;
+pub mod integrator;
+pub mod light;
+pub mod material;
+pub mod parallel;
+pub mod ray;
+pub mod sampling;
+pub mod world;
+
+pub use film::{FileKind, Image, WriteError, write_image};
+pub use integrator::Counters;
+
+use crate::scene::Scene;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// How to render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    /// Worker threads; `None` = one per core.
+    pub threads: Option<usize>,
+    /// The most bounces a path may have, whatever the threshold allows.
+    pub max_depth: u32,
+    /// Folder that relative file names in the scene (textures) resolve
+    /// against: the scene file's folder.
+    pub base_dir: PathBuf,
+}
+
+impl RenderSettings {
+    /// The width when none is given.
+    pub const DEFAULT_WIDTH: u32 = 640;
+    /// The depth bound when neither the command line nor the scene's
+    /// `max_depth=` attribute gives one.
+    pub const DEFAULT_MAX_DEPTH: u32 = 8;
+    /// The largest accepted depth bound (the tracer recurses once per bounce).
+    pub const MAX_MAX_DEPTH: u32 = 1000;
+    /// The largest accepted image, in pixels.
+    pub const MAX_PIXELS: u64 = 1 << 28;
+
+    /// Settings for `scene` at the requested size. Missing dimensions follow
+    /// the window's aspect `W / H`: default width 640, height `width * H / W`
+    /// rounded (or width from height). Both given with another aspect is
+    /// allowed (the pixels are then not square); the returned warnings say
+    /// so. A zero or oversized image is an error.
+    pub fn for_scene(
+        scene: &Scene,
+        width: Option<u32>,
+        height: Option<u32>,
+    ) -> Result<(RenderSettings, Vec<String>), RenderError> {
+        let (vw, vh) = (scene.viewport.width, scene.viewport.height);
+        let aspect = if vw > 0.0 && vh > 0.0 && (vh / vw).is_finite() { vh / vw } else { 1.0 };
+        let round = |x: f64| x.round().clamp(0.0, u32::MAX as f64) as u32;
+        let (w, h) = match (width, height) {
+            (Some(w), Some(h)) => (w, h),
+            (Some(w), None) => (w, round(w as f64 * aspect).max(1)),
+            (None, Some(h)) => (round(h as f64 / aspect).max(1), h),
+            (None, None) => (Self::DEFAULT_WIDTH, round(Self::DEFAULT_WIDTH as f64 * aspect).max(1)),
+        };
+        let mut warnings = Vec::new();
+        if let (Some(w), Some(h)) = (width, height) {
+            let expected = w as f64 * aspect;
+            if (h as f64 - expected).abs() > 1.0 {
+                warnings.push(format!(
+                    "{w}x{h} pixels do not have the window's aspect ({vw} x {vh} units, which would be \
+                     {w}x{}); the pixels will not be square",
+                    round(expected)
+                ));
+            }
+        }
+        let settings = RenderSettings {
+            width: w,
+            height: h,
+            threads: None,
+            max_depth: scene.effects.samples.max_depth.unwrap_or(Self::DEFAULT_MAX_DEPTH),
+            base_dir: PathBuf::from("."),
+        };
+        settings.validate()?;
+        Ok((settings, warnings))
+    }
+
+    /// Checks the size, thread count and depth bound.
+    pub fn validate(&self) -> Result<(), RenderError> {
+        if self.width == 0 || self.height == 0 {
+            return Err(RenderError::EmptyImage { width: self.width, height: self.height });
+        }
+        if self.width as u64 * self.height as u64 > Self::MAX_PIXELS {
+            return Err(RenderError::ImageTooLarge { width: self.width, height: self.height });
+        }
+        if self.threads == Some(0) {
+            return Err(RenderError::Threads("0 threads were asked for; use at least 1".into()));
+        }
+        if self.max_depth > Self::MAX_MAX_DEPTH {
+            return Err(RenderError::MaxDepth { depth: self.max_depth, limit: Self::MAX_MAX_DEPTH });
+        }
+        Ok(())
+    }
+}
+
+/// Why a render could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error("the image would be empty ({width}x{height} pixels): width and height must be at least 1")]
+    EmptyImage { width: u32, height: u32 },
+    #[error("the image would be too large ({width}x{height} pixels; at most 2^28 pixels)")]
+    ImageTooLarge { width: u32, height: u32 },
+    #[error("the viewport gives no camera: {0}")]
+    Viewport(String),
+    #[error("object {object} has a singular (non-invertible) transform")]
+    SingularTransform { object: usize },
+    #[error("could not start the worker threads: {0}")]
+    Threads(String),
+    #[error("a maximum depth of {depth} is above the limit of {limit}")]
+    MaxDepth { depth: u32, limit: u32 },
+}
+
+/// Rays traced, by kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RayCounts {
+    pub primary: u64,
+    pub shadow: u64,
+    pub reflected: u64,
+    /// Transmitted rays, including those that became total internal
+    /// reflections.
+    pub refracted: u64,
+    pub total_internal: u64,
+}
+
+impl RayCounts {
+    pub fn total(&self) -> u64 {
+        self.primary + self.shadow + self.reflected + self.refracted
+    }
+}
+
+/// What a render measured.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RenderStats {
+    pub rays: RayCounts,
+    /// Secondary rays not traced because their path weight was below the
+    /// scene's adaptive-depth threshold.
+    pub cut_by_threshold: u64,
+    /// Secondary rays not traced because of the maximum depth.
+    pub cut_by_max_depth: u64,
+    /// Pixels with a NaN or infinite value (written as black; should be 0).
+    pub nonfinite_samples: u64,
+    /// Building the render-ready scene (BVHs, matrices).
+    pub build_time: Duration,
+    pub trace_time: Duration,
+    pub threads: usize,
+    /// Top-level objects, primitives (CSG operands counted one by one) and
+    /// polyhedron triangles.
+    pub objects: usize,
+    pub primitives: usize,
+    pub triangles: usize,
+}
+
+/// A finished render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rendered {
+    pub image: Image,
+    pub stats: RenderStats,
+}
+
+/// Renders `scene`. `progress(n)` is called (from worker threads) each time
+/// `n` more pixels are done. The library never prints.
+pub fn render(
+    scene: &Scene,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Rendered, RenderError> {
+    settings.validate()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(settings.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| RenderError::Threads(e.to_string()))?;
+    pool.install(|| {
+        let start = Instant::now();
+        let world = world::World::build(scene)?;
+        let build_time = start.elapsed();
+        let (image, totals, trace_time) = trace_image(&world, settings, progress);
+        let c = totals.counters;
+        let stats = RenderStats {
+            rays: RayCounts {
+                primary: c.primary,
+                shadow: c.shadow,
+                reflected: c.reflected,
+                refracted: c.refracted,
+                total_internal: c.total_internal,
+            },
+            cut_by_threshold: c.cut_by_threshold,
+            cut_by_max_depth: c.cut_by_depth,
+            nonfinite_samples: totals.nonfinite,
+            build_time,
+            trace_time,
+            threads: rayon::current_num_threads(),
+            objects: world.objects.len(),
+            primitives: world.leaves.len(),
+            triangles: world.triangles,
+        };
+        Ok(Rendered { image, stats })
+    })
+}
+
+/// Traces every pixel of an already built world (on the current rayon
+/// pool). Public for benchmarks that time tracing apart from building.
+pub fn trace_image(
+    world: &world::World,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u64) + Sync),
+) -> (Image, parallel::Totals, Duration) {
+    let start = Instant::now();
+    let (w, h) = (settings.width, settings.height);
+    let mut image = Image::new(w, h);
+    let tracer = integrator::Tracer { world, max_depth: settings.max_depth };
+    let camera = world.camera;
+    let totals = parallel::render_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
+        tracer.primary(&camera.pixel_ray(i, j, w, h), scratch, counters)
+    });
+    (image, totals, start.elapsed())
+}

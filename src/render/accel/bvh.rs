@@ -1,0 +1,565 @@
+//! A flat binary BVH built with binned SAH splits (Wald 2007, "On fast
+//! construction of SAH-based bounding volume hierarchies"; the layout of
+//! pbrt-v4's `BVHAggregate`).
+//!
+//! Layout invariants:
+//! - all nodes live in one `Vec`, in depth-first order; an interior node's
+//!   first child is the next node, its second child is `offset`;
+//! - a leaf covers primitives `offset .. offset + count` of the *leaf order*
+//!   ([`Bvh::order`] maps a leaf-order position back to the input index), so
+//!   callers store their primitives in that order and a leaf reads
+//!   contiguous memory;
+//! - the depth is bounded (SAH splits up to [`MAX_SAH_DEPTH`], median splits
+//!   below), so traversal uses a fixed stack and never allocates.
+//!
+//! Construction is parallel over subtrees (rayon `join`) and, at the top
+//! levels, over the binning passes; the result does not depend on the
+//! number of threads (every decision depends only on the data).
+
+use super::{Real, fmax, fmin};
+use rayon::prelude::*;
+
+/// An axis-aligned box; empty when `min > max`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb<R> {
+    pub min: [R; 3],
+    pub max: [R; 3],
+}
+
+impl<R: Real> Aabb<R> {
+    pub const EMPTY: Aabb<R> = Aabb { min: [R::INFINITY; 3], max: [R::NEG_INFINITY; 3] };
+
+    #[inline(always)]
+    pub fn grow(&mut self, other: &Aabb<R>) {
+        for a in 0..3 {
+            self.min[a] = fmin(self.min[a], other.min[a]);
+            self.max[a] = fmax(self.max[a], other.max[a]);
+        }
+    }
+
+    #[inline(always)]
+    pub fn grow_point(&mut self, p: [R; 3]) {
+        for a in 0..3 {
+            self.min[a] = fmin(self.min[a], p[a]);
+            self.max[a] = fmax(self.max[a], p[a]);
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        !(self.min[0] <= self.max[0] && self.min[1] <= self.max[1] && self.min[2] <= self.max[2])
+    }
+
+    /// Half the surface area (the SAH only compares ratios); 0 when empty.
+    #[inline(always)]
+    pub fn half_area(&self) -> R {
+        if self.is_empty() {
+            return R::ZERO;
+        }
+        let dx = self.max[0] - self.min[0];
+        let dy = self.max[1] - self.min[1];
+        let dz = self.max[2] - self.min[2];
+        dx * dy + dy * dz + dz * dx
+    }
+
+    /// Twice the centre (the binning only needs it up to a factor).
+    #[inline(always)]
+    fn centroid2(&self) -> [R; 3] {
+        [self.min[0] + self.max[0], self.min[1] + self.max[1], self.min[2] + self.max[2]]
+    }
+}
+
+/// A node: a box, and either two children or a run of primitives.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct Node<R> {
+    /// `bounds[0]` is the minimum corner, `bounds[1]` the maximum, so the
+    /// slab test can pick the near plane by the ray's direction sign.
+    pub bounds: [[R; 3]; 2],
+    /// Interior: index of the second child. Leaf: first primitive.
+    pub offset: u32,
+    /// Number of primitives; 0 for an interior node.
+    pub count: u16,
+    /// Interior: the split axis, used to visit the nearer child first.
+    pub axis: u16,
+}
+
+impl<R: Real> Node<R> {
+    fn leaf(b: &Aabb<R>, first: usize, count: usize) -> Node<R> {
+        Node { bounds: [b.min, b.max], offset: first as u32, count: count as u16, axis: 0 }
+    }
+
+    fn interior(b: &Aabb<R>, second: usize, axis: usize) -> Node<R> {
+        Node { bounds: [b.min, b.max], offset: second as u32, count: 0, axis: axis as u16 }
+    }
+
+    pub fn aabb(&self) -> Aabb<R> {
+        Aabb { min: self.bounds[0], max: self.bounds[1] }
+    }
+
+    /// The robust slab test (Williams et al. 2005; the far distance widened
+    /// by 2 gamma(3) as in Ize 2013, so rounding never loses a box the ray
+    /// passes through). A NaN from `0 * inf` (origin on a slab plane of a
+    /// parallel ray) is ignored by `fmin`/`fmax`, which errs towards a hit.
+    #[inline(always)]
+    pub fn hit(&self, r: &BoxRay<R>, t_min: R, t_max: R) -> Option<R> {
+        let b = &self.bounds;
+        let nx = r.neg[0] & 1;
+        let ny = r.neg[1] & 1;
+        let nz = r.neg[2] & 1;
+        let tx0 = (b[nx][0] - r.o[0]) * r.inv_d[0];
+        let tx1 = (b[1 - nx][0] - r.o[0]) * r.inv_d[0];
+        let ty0 = (b[ny][1] - r.o[1]) * r.inv_d[1];
+        let ty1 = (b[1 - ny][1] - r.o[1]) * r.inv_d[1];
+        let tz0 = (b[nz][2] - r.o[2]) * r.inv_d[2];
+        let tz1 = (b[1 - nz][2] - r.o[2]) * r.inv_d[2];
+        let near = fmax(tx0, fmax(ty0, fmax(tz0, t_min)));
+        let far = fmin(tx1, fmin(ty1, tz1));
+        let far = fmin(far + far.abs() * R::SLAB_SLACK, t_max);
+        if near <= far { Some(near) } else { None }
+    }
+}
+
+/// The per-ray data of the slab test, computed once per ray.
+#[derive(Clone, Copy, Debug)]
+pub struct BoxRay<R> {
+    pub o: [R; 3],
+    pub inv_d: [R; 3],
+    /// 1 where the direction component is negative (the near plane is the
+    /// box's maximum on that axis).
+    pub neg: [usize; 3],
+}
+
+impl<R: Real> BoxRay<R> {
+    pub fn new(o: [R; 3], d: [R; 3]) -> BoxRay<R> {
+        let inv = |x: R| R::ONE / x;
+        BoxRay {
+            o,
+            inv_d: [inv(d[0]), inv(d[1]), inv(d[2])],
+            neg: [(d[0] < R::ZERO) as usize, (d[1] < R::ZERO) as usize, (d[2] < R::ZERO) as usize],
+        }
+    }
+}
+
+/// SAH splits stop at this depth; deeper nodes split at the median, so the
+/// depth stays below `MAX_SAH_DEPTH + 32` and fits [`STACK_SIZE`].
+pub const MAX_SAH_DEPTH: u32 = 64;
+/// The traversal stack (far children waiting); depth is bounded above.
+pub const STACK_SIZE: usize = 128;
+/// At most this many primitives per leaf.
+pub const MAX_LEAF: usize = 8;
+const BINS: usize = 16;
+/// The cost of a box test relative to one primitive test, for the SAH.
+const TRAVERSAL_COST: f64 = 1.0;
+/// Subtrees with at least this many primitives are built as separate rayon
+/// tasks.
+const PAR_SUBTREE: usize = 32 * 1024;
+/// Binning passes over at least this many primitives run in parallel.
+const PAR_BINNING: usize = 128 * 1024;
+const CHUNK: usize = 16 * 1024;
+
+/// A bounding volume hierarchy over primitives given by their boxes.
+#[derive(Clone, Debug, Default)]
+pub struct Bvh<R> {
+    pub nodes: Vec<Node<R>>,
+    /// Leaf order: `order[i]` is the input index of the i-th primitive in
+    /// leaf order.
+    pub order: Vec<u32>,
+}
+
+#[derive(Clone, Copy)]
+struct PrimRef<R> {
+    b: Aabb<R>,
+    index: u32,
+}
+
+#[derive(Clone, Copy)]
+struct Bins<R> {
+    b: [[Aabb<R>; BINS]; 3],
+    n: [[u32; BINS]; 3],
+}
+
+impl<R: Real> Bins<R> {
+    fn new() -> Bins<R> {
+        Bins { b: [[Aabb::EMPTY; BINS]; 3], n: [[0; BINS]; 3] }
+    }
+
+    fn merge(mut self, other: Bins<R>) -> Bins<R> {
+        for a in 0..3 {
+            for k in 0..BINS {
+                self.b[a][k].grow(&other.b[a][k]);
+                self.n[a][k] += other.n[a][k];
+            }
+        }
+        self
+    }
+}
+
+/// How the centroids map to bins on one node.
+#[derive(Clone, Copy)]
+struct Binning<R> {
+    cmin: [R; 3],
+    scale: [R; 3],
+}
+
+impl<R: Real> Binning<R> {
+    #[inline(always)]
+    fn bin(&self, c: &[R; 3], axis: usize) -> usize {
+        let k = fmax((c[axis] - self.cmin[axis]) * self.scale[axis], R::ZERO).to_usize();
+        k.min(BINS - 1)
+    }
+}
+
+impl<R: Real> Bvh<R> {
+    /// Builds over the given boxes. Empty boxes (degenerate input) are kept
+    /// as primitives but never hit. Runs on the current rayon pool.
+    pub fn build(boxes: &[Aabb<R>]) -> Bvh<R> {
+        if boxes.is_empty() {
+            return Bvh { nodes: Vec::new(), order: Vec::new() };
+        }
+        let mut refs: Vec<PrimRef<R>> =
+            boxes.par_iter().enumerate().map(|(i, b)| PrimRef { b: *b, index: i as u32 }).collect();
+        let nodes = build_par(&mut refs, 0, 0);
+        let order = refs.par_iter().map(|r| r.index).collect();
+        Bvh { nodes, order }
+    }
+
+    /// The root box (empty for an empty hierarchy).
+    pub fn bounds(&self) -> Aabb<R> {
+        self.nodes.first().map_or(Aabb::EMPTY, Node::aabb)
+    }
+
+    /// Visits the leaves the ray may hit in `(t_min, t_max)`, nearer child
+    /// first. `leaf(first, end, &mut t_max)` tests primitives `first..end`
+    /// in leaf order, may shrink `t_max` (closest-hit) and returns `true` to
+    /// stop the traversal (any-hit).
+    #[inline]
+    pub fn traverse<F>(&self, ray: &BoxRay<R>, t_min: R, mut t_max: R, mut leaf: F)
+    where
+        F: FnMut(usize, usize, &mut R) -> bool,
+    {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let mut stack = [0u32; STACK_SIZE];
+        let mut sp = 0usize;
+        let mut index = 0usize;
+        loop {
+            let node = &self.nodes[index];
+            if node.hit(ray, t_min, t_max).is_some() {
+                if node.count > 0 {
+                    let first = node.offset as usize;
+                    if leaf(first, first + node.count as usize, &mut t_max) {
+                        return;
+                    }
+                } else {
+                    // Visit the child on the near side of the split first.
+                    let (near, far) = if ray.neg[node.axis as usize] == 1 {
+                        (node.offset as usize, index + 1)
+                    } else {
+                        (index + 1, node.offset as usize)
+                    };
+                    stack[sp] = far as u32;
+                    sp += 1;
+                    index = near;
+                    continue;
+                }
+            }
+            if sp == 0 {
+                return;
+            }
+            sp -= 1;
+            index = stack[sp] as usize;
+        }
+    }
+
+    /// The depth of the deepest leaf (root = 1); for tests and statistics.
+    pub fn depth(&self) -> usize {
+        fn rec<R: Real>(nodes: &[Node<R>], i: usize) -> usize {
+            let n = &nodes[i];
+            if n.count > 0 { 1 } else { 1 + rec(nodes, i + 1).max(rec(nodes, n.offset as usize)) }
+        }
+        if self.nodes.is_empty() { 0 } else { rec(&self.nodes, 0) }
+    }
+}
+
+fn bounds_of<R: Real>(refs: &[PrimRef<R>]) -> (Aabb<R>, Aabb<R>) {
+    let one = |refs: &[PrimRef<R>]| {
+        let mut b = Aabb::EMPTY;
+        let mut c = Aabb::EMPTY;
+        for r in refs {
+            b.grow(&r.b);
+            if !r.b.is_empty() {
+                c.grow_point(r.b.centroid2());
+            }
+        }
+        (b, c)
+    };
+    if refs.len() >= PAR_BINNING {
+        refs.par_chunks(CHUNK).map(one).reduce(
+            || (Aabb::EMPTY, Aabb::EMPTY),
+            |(mut b0, mut c0), (b1, c1)| {
+                b0.grow(&b1);
+                c0.grow(&c1);
+                (b0, c0)
+            },
+        )
+    } else {
+        one(refs)
+    }
+}
+
+fn bin_all<R: Real>(refs: &[PrimRef<R>], binning: &Binning<R>, axes: [bool; 3]) -> Bins<R> {
+    let one = |refs: &[PrimRef<R>]| {
+        let mut bins = Bins::new();
+        for r in refs {
+            let c = r.b.centroid2();
+            for a in 0..3 {
+                if axes[a] {
+                    let k = binning.bin(&c, a);
+                    bins.b[a][k].grow(&r.b);
+                    bins.n[a][k] += 1;
+                }
+            }
+        }
+        bins
+    };
+    if refs.len() >= PAR_BINNING {
+        refs.par_chunks(CHUNK).map(one).reduce(Bins::new, Bins::merge)
+    } else {
+        one(refs)
+    }
+}
+
+/// Decides how to split `refs` (reordering it): `None` for a leaf, or the
+/// split position and axis. Also returns the node's bounds.
+fn split<R: Real>(refs: &mut [PrimRef<R>], depth: u32) -> (Aabb<R>, Option<(usize, usize)>) {
+    let n = refs.len();
+    let (bounds, cbounds) = bounds_of(refs);
+    if n <= 1 {
+        return (bounds, None);
+    }
+    let ext = [
+        cbounds.max[0] - cbounds.min[0],
+        cbounds.max[1] - cbounds.min[1],
+        cbounds.max[2] - cbounds.min[2],
+    ];
+    let widest = (0..3).fold(0, |best, a| if ext[a] > ext[best] { a } else { best });
+    let median = |refs: &mut [PrimRef<R>], axis: usize| {
+        let mid = n / 2;
+        refs.select_nth_unstable_by(mid, |x, y| {
+            let (cx, cy) = (x.b.centroid2()[axis], y.b.centroid2()[axis]);
+            cx.partial_cmp(&cy).unwrap_or(std::cmp::Ordering::Equal)
+        });
+        (bounds, Some((mid, axis)))
+    };
+    // All centroids in one point (or an empty subset): SAH cannot separate.
+    if !(ext[widest] > R::ZERO) {
+        return if n <= MAX_LEAF { (bounds, None) } else { (bounds, Some((n / 2, widest))) };
+    }
+    if depth >= MAX_SAH_DEPTH {
+        return if n <= MAX_LEAF { (bounds, None) } else { median(refs, widest) };
+    }
+    let bins_r = R::from_f64(BINS as f64 * (1.0 - 1e-6));
+    let mut scale = [R::ZERO; 3];
+    let mut axes = [false; 3];
+    for a in 0..3 {
+        if ext[a] > R::ZERO {
+            scale[a] = bins_r / ext[a];
+            axes[a] = true;
+        }
+    }
+    let binning = Binning { cmin: cbounds.min, scale };
+    let bins = bin_all(refs, &binning, axes);
+
+    // Sweep each axis: cost of splitting after bin k.
+    let mut best = (f64::INFINITY, 0usize, 0usize);
+    for a in 0..3 {
+        if !axes[a] {
+            continue;
+        }
+        let mut right_cost = [0.0f64; BINS];
+        let mut acc = Aabb::EMPTY;
+        let mut count = 0u32;
+        for k in (1..BINS).rev() {
+            acc.grow(&bins.b[a][k]);
+            count += bins.n[a][k];
+            right_cost[k] = acc.half_area().to_f64() * count as f64;
+        }
+        let mut acc = Aabb::EMPTY;
+        let mut count = 0u32;
+        for k in 0..BINS - 1 {
+            acc.grow(&bins.b[a][k]);
+            count += bins.n[a][k];
+            let cost = acc.half_area().to_f64() * count as f64 + right_cost[k + 1];
+            if count > 0 && (count as usize) < n && cost < best.0 {
+                best = (cost, a, k);
+            }
+        }
+    }
+    let area = bounds.half_area().to_f64();
+    let (cost, axis, k) = best;
+    if cost == f64::INFINITY {
+        return if n <= MAX_LEAF { (bounds, None) } else { median(refs, widest) };
+    }
+    let split_cost = TRAVERSAL_COST + if area > 0.0 { cost / area } else { n as f64 };
+    if n <= MAX_LEAF && (n as f64) <= split_cost {
+        return (bounds, None);
+    }
+    // Partition in place: bins 0..=k to the left.
+    let mut i = 0;
+    let mut j = n;
+    while i < j {
+        if binning.bin(&refs[i].b.centroid2(), axis) <= k {
+            i += 1;
+        } else {
+            j -= 1;
+            refs.swap(i, j);
+        }
+    }
+    if i == 0 || i == n {
+        return median(refs, axis);
+    }
+    (bounds, Some((i, axis)))
+}
+
+fn build_seq<R: Real>(refs: &mut [PrimRef<R>], base: usize, depth: u32, nodes: &mut Vec<Node<R>>) {
+    let (bounds, split) = split(refs, depth);
+    let me = nodes.len();
+    nodes.push(Node::leaf(&bounds, base, refs.len()));
+    if let Some((mid, axis)) = split {
+        let (left, right) = refs.split_at_mut(mid);
+        build_seq(left, base, depth + 1, nodes);
+        let second = nodes.len();
+        build_seq(right, base + mid, depth + 1, nodes);
+        nodes[me] = Node::interior(&bounds, second, axis);
+    }
+}
+
+fn build_par<R: Real>(refs: &mut [PrimRef<R>], base: usize, depth: u32) -> Vec<Node<R>> {
+    let n = refs.len();
+    if n < PAR_SUBTREE {
+        let mut nodes = Vec::with_capacity(n);
+        build_seq(refs, base, depth, &mut nodes);
+        return nodes;
+    }
+    let (bounds, split) = split(refs, depth);
+    let Some((mid, axis)) = split else {
+        return vec![Node::leaf(&bounds, base, n)];
+    };
+    let (left, right) = refs.split_at_mut(mid);
+    let (lv, rv) = rayon::join(
+        || build_par(left, base, depth + 1),
+        || build_par(right, base + mid, depth + 1),
+    );
+    let second = 1 + lv.len();
+    let mut nodes = Vec::with_capacity(1 + lv.len() + rv.len());
+    nodes.push(Node::interior(&bounds, second, axis));
+    let shift = |mut node: Node<R>, by: usize| {
+        if node.count == 0 {
+            node.offset += by as u32;
+        }
+        node
+    };
+    nodes.extend(lv.into_iter().map(|node| shift(node, 1)));
+    nodes.extend(rv.into_iter().map(|node| shift(node, second)));
+    nodes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn boxes(n: usize) -> Vec<Aabb<f32>> {
+        // A deterministic scatter of small boxes.
+        let mut s = 12345u64;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 40) as f32) / (1u64 << 24) as f32
+        };
+        (0..n)
+            .map(|_| {
+                let c = [next() * 10.0, next() * 10.0, next() * 10.0];
+                let h = 0.01 + next() * 0.1;
+                Aabb { min: [c[0] - h, c[1] - h, c[2] - h], max: [c[0] + h, c[1] + h, c[2] + h] }
+            })
+            .collect()
+    }
+
+    fn check(bvh: &Bvh<f32>, input: &[Aabb<f32>]) {
+        // Every primitive appears once; every node contains its children.
+        let mut seen = vec![false; input.len()];
+        for &i in &bvh.order {
+            assert!(!seen[i as usize]);
+            seen[i as usize] = true;
+        }
+        assert!(seen.iter().all(|&s| s));
+        for (i, node) in bvh.nodes.iter().enumerate() {
+            let contains = |outer: &Aabb<f32>, inner: &Aabb<f32>| {
+                (0..3).all(|a| outer.min[a] <= inner.min[a] && inner.max[a] <= outer.max[a])
+            };
+            let b = node.aabb();
+            if node.count == 0 {
+                assert!(contains(&b, &bvh.nodes[i + 1].aabb()));
+                assert!(contains(&b, &bvh.nodes[node.offset as usize].aabb()));
+            } else {
+                for k in node.offset..node.offset + node.count as u32 {
+                    assert!(contains(&b, &input[bvh.order[k as usize] as usize]));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn builds_a_valid_tree_small_and_large() {
+        for n in [1, 2, 7, 100, 5000, 70_000] {
+            let input = boxes(n);
+            let bvh = Bvh::build(&input);
+            check(&bvh, &input);
+            assert!(bvh.depth() < STACK_SIZE);
+        }
+    }
+
+    #[test]
+    fn identical_boxes_still_split_and_stay_shallow() {
+        let input = vec![Aabb { min: [0.0f32; 3], max: [1.0; 3] }; 10_000];
+        let bvh = Bvh::build(&input);
+        check(&bvh, &input);
+        assert!(bvh.depth() <= 20, "{}", bvh.depth());
+    }
+
+    #[test]
+    fn traversal_finds_exactly_the_boxes_a_ray_crosses() {
+        let input = boxes(3000);
+        let bvh = Bvh::build(&input);
+        let o = [-1.0f32, 5.0, 5.0];
+        let d = [1.0f32, 0.013, -0.007];
+        let ray = BoxRay::new(o, d);
+        let mut found = Vec::new();
+        bvh.traverse(&ray, 0.0, f32::INFINITY, |first, end, _| {
+            for i in first..end {
+                let b = &input[bvh.order[i] as usize];
+                let leafnode = Node::leaf(b, 0, 1);
+                if leafnode.hit(&ray, 0.0, f32::INFINITY).is_some() {
+                    found.push(bvh.order[i]);
+                }
+            }
+            false
+        });
+        found.sort();
+        let brute: Vec<u32> = (0..input.len() as u32)
+            .filter(|&i| Node::leaf(&input[i as usize], 0, 1).hit(&ray, 0.0, f32::INFINITY).is_some())
+            .collect();
+        assert_eq!(found, brute);
+        assert!(!brute.is_empty());
+    }
+
+    #[test]
+    fn same_tree_on_any_thread_count() {
+        let input = boxes(200_000);
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let a = one.install(|| Bvh::build(&input));
+        let b = Bvh::build(&input);
+        assert_eq!(a.order, b.order);
+        assert_eq!(a.nodes.len(), b.nodes.len());
+    }
+}

@@ -1,0 +1,154 @@
+//! Acceleration structures: one flat SAH BVH, generic over the scalar type.
+//!
+//! The same builder serves two users:
+//! - every polyhedron gets a `Bvh<f32>` over its triangles, whose triangles
+//!   are then stored in leaf order so a leaf reads contiguous memory;
+//! - the scene gets a `Bvh<f64>` over the world bounds of its bounded
+//!   objects (unbounded planes and quadrics are kept in a plain list beside
+//!   it, see [`super::world`]). The scene level stays in `f64` because its
+//!   rays come straight from the integrator in `f64`: a far-away camera and
+//!   a tiny object must not lose the object to the rounding of the ray
+//!   origin to `f32`.
+
+pub mod bvh;
+
+use std::fmt::Debug;
+use std::ops::{Add, Div, Mul, Sub};
+
+pub use bvh::{Aabb, Bvh, BoxRay, Node};
+
+/// The scalar a BVH is built and traversed in (`f32` or `f64`).
+pub trait Real:
+    Copy
+    + PartialOrd
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Debug
+    + Send
+    + Sync
+    + 'static
+{
+    const ZERO: Self;
+    const ONE: Self;
+    const HALF: Self;
+    const INFINITY: Self;
+    const NEG_INFINITY: Self;
+    /// 2 * gamma(3) of Pharr et al.: the relative slack that makes the slab
+    /// test conservative (Ize 2013, "Robust BVH Ray Traversal").
+    const SLAB_SLACK: Self;
+    /// Rounds to the nearest value of this type.
+    fn from_f64(x: f64) -> Self;
+    /// The largest value of this type that is <= x.
+    fn from_f64_down(x: f64) -> Self;
+    /// The smallest value of this type that is >= x.
+    fn from_f64_up(x: f64) -> Self;
+    fn to_f64(self) -> f64;
+    fn abs(self) -> Self;
+    /// Truncation towards zero, saturating at the ends of `usize`.
+    fn to_usize(self) -> usize;
+}
+
+/// `min` that compiles to one instruction; with a NaN in `a` it returns `b`.
+#[inline(always)]
+pub fn fmin<R: Real>(a: R, b: R) -> R {
+    if a < b { a } else { b }
+}
+
+/// `max` that compiles to one instruction; with a NaN in `a` it returns `b`.
+#[inline(always)]
+pub fn fmax<R: Real>(a: R, b: R) -> R {
+    if a > b { a } else { b }
+}
+
+impl Real for f32 {
+    const ZERO: f32 = 0.0;
+    const ONE: f32 = 1.0;
+    const HALF: f32 = 0.5;
+    const INFINITY: f32 = f32::INFINITY;
+    const NEG_INFINITY: f32 = f32::NEG_INFINITY;
+    const SLAB_SLACK: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+    #[inline(always)]
+    fn from_f64(x: f64) -> f32 {
+        x as f32
+    }
+    fn from_f64_down(x: f64) -> f32 {
+        let r = x as f32;
+        if (r as f64) > x { next_toward_neg_inf(r) } else { r }
+    }
+    fn from_f64_up(x: f64) -> f32 {
+        let r = x as f32;
+        if (r as f64) < x { -next_toward_neg_inf(-r) } else { r }
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+    #[inline(always)]
+    fn abs(self) -> f32 {
+        f32::abs(self)
+    }
+    #[inline(always)]
+    fn to_usize(self) -> usize {
+        self as usize
+    }
+}
+
+/// The next `f32` below `x` (for finite, non-NaN `x`).
+fn next_toward_neg_inf(x: f32) -> f32 {
+    if x.is_nan() || x == f32::NEG_INFINITY {
+        return x;
+    }
+    if x == 0.0 {
+        return -f32::from_bits(1);
+    }
+    let bits = x.to_bits();
+    f32::from_bits(if x > 0.0 { bits - 1 } else { bits + 1 })
+}
+
+impl Real for f64 {
+    const ZERO: f64 = 0.0;
+    const ONE: f64 = 1.0;
+    const HALF: f64 = 0.5;
+    const INFINITY: f64 = f64::INFINITY;
+    const NEG_INFINITY: f64 = f64::NEG_INFINITY;
+    const SLAB_SLACK: f64 = 2.0 * (3.0 * f64::EPSILON * 0.5) / (1.0 - 3.0 * f64::EPSILON * 0.5);
+    #[inline(always)]
+    fn from_f64(x: f64) -> f64 {
+        x
+    }
+    fn from_f64_down(x: f64) -> f64 {
+        x
+    }
+    fn from_f64_up(x: f64) -> f64 {
+        x
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn abs(self) -> f64 {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn to_usize(self) -> usize {
+        self as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn conservative_rounding_brackets_the_value() {
+        for &x in &[0.1f64, -0.1, 1e-30, -1e-30, 12345.678, 0.0, 1.0, -3.0e7 + 0.3] {
+            let lo = f32::from_f64_down(x);
+            let hi = f32::from_f64_up(x);
+            assert!((lo as f64) <= x && x <= (hi as f64), "{x}: {lo} {hi}");
+            assert!(hi as f64 - lo as f64 <= 2.0 * (x.abs() * 1.2e-7).max(1e-45));
+        }
+    }
+}

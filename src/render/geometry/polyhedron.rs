@@ -1,0 +1,181 @@
+//! Type 8: polyhedron, a triangle mesh with its own BVH.
+//!
+//! The mesh is stored for traversal speed: `f32` vertices, three per
+//! triangle, in the BVH's leaf order (a leaf reads one contiguous run), and
+//! the `f32` ray data computed once per ray. The rest of the renderer works
+//! in `f64`; the ray enters `f32` only here, and the hit point is rebuilt in
+//! `f64` on the triangle's plane (see [`Mesh::refine`]).
+
+use super::triangle::{self, WoopRay};
+use crate::render::accel::{Aabb, BoxRay, Bvh, Real};
+use crate::scene::Polyhedron;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// A polyhedron ready for rendering.
+#[derive(Clone, Debug)]
+pub struct Mesh {
+    pub bvh: Bvh<f32>,
+    /// Triangles in leaf order.
+    pub tris: Vec<[[f32; 3]; 3]>,
+    /// Object-space bounds.
+    pub bounds: Aabb<f64>,
+}
+
+/// The per-ray data of a mesh traversal.
+#[derive(Clone, Copy, Debug)]
+pub struct MeshRay {
+    pub boxes: BoxRay<f32>,
+    pub woop: WoopRay<f32>,
+}
+
+impl MeshRay {
+    #[inline]
+    pub fn new(o: DVec3, d: DVec3) -> MeshRay {
+        let o = [o.x as f32, o.y as f32, o.z as f32];
+        let d = [d.x as f32, d.y as f32, d.z as f32];
+        MeshRay { boxes: BoxRay::new(o, d), woop: WoopRay::new(o, d) }
+    }
+}
+
+impl Mesh {
+    /// Builds the BVH on the current rayon pool. Faces with an index out of
+    /// range (which a valid scene never has) are left out.
+    pub fn new(p: &Polyhedron) -> Mesh {
+        let nv = p.vertices.len();
+        let verts: Vec<[f32; 3]> =
+            p.vertices.par_iter().map(|v| [v.x as f32, v.y as f32, v.z as f32]).collect();
+        let tris: Vec<[[f32; 3]; 3]> = p
+            .faces
+            .par_iter()
+            .filter(|f| f.iter().all(|&i| (i as usize) < nv))
+            .map(|f| [verts[f[0] as usize], verts[f[1] as usize], verts[f[2] as usize]])
+            .collect();
+        let boxes: Vec<Aabb<f32>> = tris
+            .par_iter()
+            .map(|t| {
+                let mut b = Aabb::EMPTY;
+                for v in t {
+                    b.grow_point(*v);
+                }
+                b
+            })
+            .collect();
+        let bvh = Bvh::build(&boxes);
+        let tris: Vec<[[f32; 3]; 3]> = bvh.order.par_iter().map(|&i| tris[i as usize]).collect();
+        let b = bvh.bounds();
+        let bounds = Aabb {
+            min: [b.min[0] as f64, b.min[1] as f64, b.min[2] as f64],
+            max: [b.max[0] as f64, b.max[1] as f64, b.max[2] as f64],
+        };
+        Mesh { bvh, tris, bounds }
+    }
+
+    /// The nearest hit in `(t_min, t_max)`: its `t` and triangle (leaf order).
+    #[inline]
+    pub fn first(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, u32)> {
+        let r = MeshRay::new(o, d);
+        let mut best: Option<(f32, u32)> = None;
+        let t_min = f32::from_f64_down(t_min);
+        self.bvh.traverse(&r.boxes, t_min, f32::from_f64_up(t_max), |first, end, t_max| {
+            for (i, tri) in self.tris[first..end].iter().enumerate() {
+                if let Some(h) = triangle::intersect(&r.woop, tri, t_min, *t_max) {
+                    *t_max = h.t;
+                    best = Some((h.t, (first + i) as u32));
+                }
+            }
+            false
+        });
+        best.map(|(t, i)| (t as f64, i))
+    }
+
+    /// Calls `f(t, triangle)` for hits in `(t_min, t_max)` in no particular
+    /// order until it returns `true`.
+    #[inline]
+    pub fn for_each_hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64, mut f: impl FnMut(f64, u32) -> bool) {
+        let r = MeshRay::new(o, d);
+        let t_min = f32::from_f64_down(t_min);
+        let t_max = f32::from_f64_up(t_max);
+        self.bvh.traverse(&r.boxes, t_min, t_max, |first, end, _| {
+            for (i, tri) in self.tris[first..end].iter().enumerate() {
+                if let Some(h) = triangle::intersect(&r.woop, tri, t_min, t_max) {
+                    if f(h.t as f64, (first + i) as u32) {
+                        return true;
+                    }
+                }
+            }
+            false
+        });
+    }
+
+    fn vertices(&self, tri: u32) -> [DVec3; 3] {
+        let t = &self.tris[tri as usize];
+        let v = |p: [f32; 3]| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+        [v(t[0]), v(t[1]), v(t[2])]
+    }
+
+    /// The face normal by the right-hand rule (outward for counter-clockwise
+    /// faces), not normalised.
+    pub fn normal(&self, tri: u32) -> DVec3 {
+        let [a, b, c] = self.vertices(tri);
+        (b - a).cross(c - a)
+    }
+
+    /// Puts a point onto the triangle's plane, in `f64`. The point is then
+    /// off the true surface only by `f64` rounding, so the offset of a
+    /// spawned ray needs to cover only the rounding of the next ray's
+    /// origin to `f32`.
+    pub fn refine(&self, tri: u32, p: DVec3) -> DVec3 {
+        let [a, _, _] = self.vertices(tri);
+        let n = self.normal(tri);
+        let nn = n.length_squared();
+        if nn > 0.0 { p - n * ((p - a).dot(n) / nn) } else { p }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An octahedron with outward counter-clockwise faces.
+    pub fn octahedron() -> Polyhedron {
+        let vertices = vec![
+            DVec3::X,
+            -DVec3::X,
+            DVec3::Y,
+            -DVec3::Y,
+            DVec3::Z,
+            -DVec3::Z,
+        ];
+        let faces = vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
+        Polyhedron { vertices, faces }
+    }
+
+    #[test]
+    fn octahedron_hits_and_outward_normals() {
+        let m = Mesh::new(&octahedron());
+        let o = DVec3::new(0.1, 0.2, -3.0);
+        let (t, tri) = m.first(o, DVec3::Z, 0.0, f64::INFINITY).unwrap();
+        // The face x + y - z = 1 region: z = 0.1 + 0.2 - 1 = -0.7.
+        assert!((t - 2.3).abs() < 1e-6, "{t}");
+        assert!(m.normal(tri).z < 0.0);
+        let mut ts = Vec::new();
+        m.for_each_hit(o, DVec3::Z, f64::NEG_INFINITY, f64::INFINITY, |t, _| {
+            ts.push(t);
+            false
+        });
+        ts.sort_by(f64::total_cmp);
+        assert_eq!(ts.len(), 2);
+        assert!((ts[1] - 3.7).abs() < 1e-6);
+        assert!(m.first(DVec3::new(0.9, 0.9, -3.0), DVec3::Z, 0.0, f64::INFINITY).is_none());
+    }
+
+    #[test]
+    fn refine_lands_on_the_plane() {
+        let m = Mesh::new(&octahedron());
+        let (t, tri) = m.first(DVec3::new(0.1, 0.2, -3.0), DVec3::Z, 0.0, f64::INFINITY).unwrap();
+        let p = m.refine(tri, DVec3::new(0.1, 0.2, -3.0 + t));
+        let n = m.normal(tri).normalize();
+        assert!((p - DVec3::new(0.0, 0.0, -1.0)).dot(n).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,148 @@
+//! Type 7: general quadric `A x² + B y² + C z² + D xy + E xz + F yz + G x +
+//! H y + I z + J = 0`, interior where the left side is negative. Unbounded
+//! quadrics (cylinders, cones, paraboloids, hyperboloids) are supported; they
+//! live in the scene's list of unbounded objects.
+
+use glam::DVec3;
+
+/// Where the line `o + t d` is inside the quadric: the value along the line
+/// is the polynomial `a t² + b t + c`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Inside {
+    /// Nowhere.
+    None,
+    /// Everywhere (the line never crosses the surface).
+    All,
+    /// Between two crossings.
+    Between(f64, f64),
+    /// Before the first crossing and after the second (`a < 0`); with a
+    /// linear polynomial (`a == 0`) only one side: `Before(t)` or `After(t)`.
+    Outside(f64, f64),
+    Before(f64),
+    After(f64),
+}
+
+/// The polynomial along the ray.
+#[inline]
+pub fn coefficients(q: &[f64; 10], o: DVec3, d: DVec3) -> (f64, f64, f64) {
+    let [qa, qb, qc, qd, qe, qf, qg, qh, qi, _] = *q;
+    let a = qa * d.x * d.x + qb * d.y * d.y + qc * d.z * d.z + qd * d.x * d.y + qe * d.x * d.z + qf * d.y * d.z;
+    let b = 2.0 * (qa * o.x * d.x + qb * o.y * d.y + qc * o.z * d.z)
+        + qd * (o.x * d.y + o.y * d.x)
+        + qe * (o.x * d.z + o.z * d.x)
+        + qf * (o.y * d.z + o.z * d.y)
+        + qg * d.x
+        + qh * d.y
+        + qi * d.z;
+    (a, b, value(q, o))
+}
+
+/// The left-hand side at a point.
+#[inline]
+pub fn value(q: &[f64; 10], p: DVec3) -> f64 {
+    let [qa, qb, qc, qd, qe, qf, qg, qh, qi, qj] = *q;
+    qa * p.x * p.x + qb * p.y * p.y + qc * p.z * p.z + qd * p.x * p.y + qe * p.x * p.z + qf * p.y * p.z
+        + qg * p.x
+        + qh * p.y
+        + qi * p.z
+        + qj
+}
+
+/// The gradient (the outward normal, not normalised).
+#[inline]
+pub fn gradient(q: &[f64; 10], p: DVec3) -> DVec3 {
+    let [qa, qb, qc, qd, qe, qf, qg, qh, qi, _] = *q;
+    DVec3::new(
+        2.0 * qa * p.x + qd * p.y + qe * p.z + qg,
+        2.0 * qb * p.y + qd * p.x + qf * p.z + qh,
+        2.0 * qc * p.z + qe * p.x + qf * p.y + qi,
+    )
+}
+
+/// Solves along the whole line. Roots come from
+/// `q = -(b + sign(b) sqrt(b² - 4ac)) / 2`, `t = q / a` and `t = c / q`, so
+/// neither loses digits to cancellation; `a == 0` (a ray parallel to a
+/// cylinder's axis, a plane-like direction of a paraboloid) is the linear
+/// case, solved as such.
+pub fn line(q: &[f64; 10], o: DVec3, d: DVec3) -> Inside {
+    let (a, b, c) = coefficients(q, o, d);
+    if a == 0.0 {
+        if b == 0.0 {
+            return if c < 0.0 { Inside::All } else { Inside::None };
+        }
+        let t = -c / b;
+        return if b > 0.0 { Inside::Before(t) } else { Inside::After(t) };
+    }
+    let disc = b * b - 4.0 * a * c;
+    if !(disc >= 0.0) {
+        return if a < 0.0 { Inside::All } else { Inside::None };
+    }
+    let qq = -0.5 * (b + disc.sqrt().copysign(b));
+    let (mut t0, mut t1) = if qq == 0.0 { (0.0, 0.0) } else { (qq / a, c / qq) };
+    if t0 > t1 {
+        std::mem::swap(&mut t0, &mut t1);
+    }
+    if a > 0.0 { Inside::Between(t0, t1) } else { Inside::Outside(t0, t1) }
+}
+
+/// The nearest crossing in `(t_min, t_max)`.
+pub fn first(q: &[f64; 10], o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<f64> {
+    let ok = |t: f64| t > t_min && t < t_max;
+    let (t0, t1) = match line(q, o, d) {
+        Inside::None | Inside::All => return None,
+        Inside::Between(t0, t1) | Inside::Outside(t0, t1) => (t0, t1),
+        Inside::Before(t) | Inside::After(t) => (t, t),
+    };
+    if ok(t0) {
+        Some(t0)
+    } else if ok(t1) {
+        Some(t1)
+    } else {
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // x² + y² - 1: an infinite cylinder along z.
+    const CYLINDER: [f64; 10] = [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0];
+
+    #[test]
+    fn cylinder_across_and_along() {
+        assert_eq!(line(&CYLINDER, DVec3::new(-3.0, 0.0, 0.0), DVec3::X), Inside::Between(2.0, 4.0));
+        // Along the axis, inside: never crosses.
+        assert_eq!(line(&CYLINDER, DVec3::ZERO, DVec3::Z), Inside::All);
+        assert_eq!(line(&CYLINDER, DVec3::new(5.0, 0.0, 0.0), DVec3::Z), Inside::None);
+        assert_eq!(first(&CYLINDER, DVec3::ZERO, DVec3::X, 0.0, f64::INFINITY), Some(1.0));
+    }
+
+    #[test]
+    fn cone_and_hyperboloid_have_two_outside_parts() {
+        // x² + y² - z² = 0 is a double cone; a ray along x at z = 1 crosses
+        // at x = -1 and 1 and is inside (value < 0) between.
+        let cone = [1.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        assert_eq!(line(&cone, DVec3::new(-2.0, 0.0, 1.0), DVec3::X), Inside::Between(1.0, 3.0));
+        // Along z through x = 0.5: inside outside |z| <= 0.5 (a < 0).
+        assert_eq!(line(&cone, DVec3::new(0.5, 0.0, -2.0), DVec3::Z), Inside::Outside(1.5, 2.5));
+    }
+
+    #[test]
+    fn linear_case_of_a_paraboloid() {
+        // z - x² - y²: negative below the bowl's surface. Along the axis the
+        // value is just z, linear in t: inside before the one crossing.
+        let bowl = [-1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        assert_eq!(line(&bowl, DVec3::new(0.0, 0.0, -1.0), DVec3::Z), Inside::Before(1.0));
+        assert_eq!(line(&bowl, DVec3::new(0.0, 0.0, 1.0), -DVec3::Z), Inside::After(1.0));
+    }
+
+    #[test]
+    fn far_root_keeps_its_digits() {
+        // A sphere of radius 1 seen from 1e6: the near root must be exact
+        // (it is c / q, not the cancelling (-b + sqrt(disc)) / 2a).
+        let sphere = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0];
+        let t = first(&sphere, DVec3::new(0.0, 0.0, -1e6), DVec3::Z, 0.0, f64::INFINITY).unwrap();
+        assert_eq!(t, 1e6 - 1.0);
+    }
+}

@@ -1,0 +1,58 @@
+//! Type 1: sphere.
+
+use glam::DVec3;
+
+/// The entry and exit parameters of the line `o + t d` through the sphere,
+/// `None` when it misses. Numerically stable (pbrt-v4 `Sphere::BasicIntersect`):
+/// the discriminant comes from the distance of the line to the centre, not
+/// from `b^2 - ac`, and the roots from `q = -(b + sign(b) sqrt(disc))`.
+#[inline]
+pub fn line(c: DVec3, r: f64, o: DVec3, d: DVec3) -> Option<(f64, f64)> {
+    let oc = o - c;
+    let a = d.length_squared();
+    let b = oc.dot(d);
+    let l = oc - (b / a) * d;
+    let ll = l.length();
+    let disc = a * (r - ll) * (r + ll);
+    if !(disc >= 0.0) {
+        return None;
+    }
+    let cc = oc.length_squared() - r * r;
+    let q = -(b + disc.sqrt().copysign(b));
+    if q == 0.0 {
+        return Some((0.0, 0.0));
+    }
+    let (t0, t1) = (q / a, cc / q);
+    Some(if t0 <= t1 { (t0, t1) } else { (t1, t0) })
+}
+
+/// Moves a point computed from `t` onto the sphere (removes the error of `t`).
+#[inline]
+pub fn refine(c: DVec3, r: f64, p: DVec3) -> DVec3 {
+    let v = p - c;
+    let len = v.length();
+    if len > 0.0 { c + v * (r / len) } else { p }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roots_are_accurate_far_away_and_close_up() {
+        let c = DVec3::new(0.0, 0.0, 0.0);
+        // From 1e6 away, a unit sphere: entry at 1e6 - 1 exactly.
+        let (t0, t1) = line(c, 1.0, DVec3::new(0.0, 0.0, -1e6), DVec3::Z).unwrap();
+        assert_eq!(t0, 1e6 - 1.0);
+        assert_eq!(t1, 1e6 + 1.0);
+        // From the centre: symmetric.
+        let (t0, t1) = line(c, 2.0, c, DVec3::new(0.0, 3.0, 4.0)).unwrap();
+        assert!((t0 + 0.4).abs() < 1e-15 && (t1 - 0.4).abs() < 1e-15);
+        // Miss.
+        assert!(line(c, 1.0, DVec3::new(0.0, 1.0001, -5.0), DVec3::Z).is_none());
+        // A tiny sphere far from the origin of coordinates.
+        let c = DVec3::new(1e5, 1e5, 1e5);
+        let (t0, _) = line(c, 1e-4, c - DVec3::new(0.0, 0.0, 1.0), DVec3::Z).unwrap();
+        assert!((t0 - (1.0 - 1e-4)).abs() < 1e-10);
+    }
+}

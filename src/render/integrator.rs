@@ -1,0 +1,194 @@
+//! The Whitted integrator of `docs/format.md`:
+//!
+//! ```text
+//! I = ka Ia C + sum over lights of S Il (kd C max(0, N.L) + ks max(0, R.V)^n)
+//!     + [reflective] ks I_reflected + [transparent] kt I_refracted
+//! ```
+//!
+//! - `N` faces the viewer (a surface seen from behind, or from inside a
+//!   solid, is lit on the side the ray arrived from); lights behind that side
+//!   contribute nothing, not even a highlight.
+//! - `S` is the light's visibility along the shadow ray: every crossed
+//!   surface of a transparent blocker multiplies it by that surface's `kt`,
+//!   any opaque surface makes it 0 (see [`World::transmission`]).
+//! - `R` is `L` mirrored about `N`, `V` points to the viewer; no fall-off.
+//! - Refraction follows Snell's law. A ray that meets a solid from outside
+//!   (against the outward normal) enters it (`eta = 1 / ior`); from inside it
+//!   leaves (`eta = ior`), so a ray that starts inside a transparent solid is
+//!   handled by the same rule. Under total internal reflection the
+//!   transmitted term follows the mirrored ray instead. Surfaces without an
+//!   interior (rectangle, triangle) transmit straight through (a thin sheet).
+//! - Adaptive depth control: each secondary ray has a path weight, the
+//!   product of the coefficients (`ks` or `kt`) along its path; it is traced
+//!   only while that weight is >= the scene's threshold and its depth (the
+//!   number of bounces) is at most the maximum depth.
+
+use super::ray::Ray;
+use super::world::{Scratch, World};
+use glam::DVec3;
+
+/// Ray counts and depth-control cuts, summed per row then over the image
+/// (integers, so the totals do not depend on the order of summation).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    pub primary: u64,
+    pub shadow: u64,
+    pub reflected: u64,
+    pub refracted: u64,
+    /// Of the refracted rays, those that became total internal reflections.
+    pub total_internal: u64,
+    /// Secondary rays not traced because their path weight fell below the
+    /// threshold.
+    pub cut_by_threshold: u64,
+    /// Secondary rays not traced because of the depth bound.
+    pub cut_by_depth: u64,
+}
+
+impl Counters {
+    pub fn add(mut self, o: Counters) -> Counters {
+        self.primary += o.primary;
+        self.shadow += o.shadow;
+        self.reflected += o.reflected;
+        self.refracted += o.refracted;
+        self.total_internal += o.total_internal;
+        self.cut_by_threshold += o.cut_by_threshold;
+        self.cut_by_depth += o.cut_by_depth;
+        self
+    }
+}
+
+/// Moves a point off a surface along `n` (towards the side the new ray
+/// leaves to).
+#[inline]
+pub fn offset(p: DVec3, n: DVec3, eps: f64) -> DVec3 {
+    p + n * eps
+}
+
+/// Mirror direction of `d` about `n`.
+#[inline]
+pub fn reflect(d: DVec3, n: DVec3) -> DVec3 {
+    d - 2.0 * d.dot(n) * n
+}
+
+/// Snell refraction of unit `d` through a surface with unit normal `n`
+/// facing the incoming ray (`d . n < 0`) and relative index `eta = n1/n2`;
+/// `None` under total internal reflection.
+#[inline]
+pub fn refract(d: DVec3, n: DVec3, eta: f64) -> Option<DVec3> {
+    let cos_i = -d.dot(n);
+    let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+    if k < 0.0 {
+        return None;
+    }
+    Some((eta * d + (eta * cos_i - k.sqrt()) * n).normalize())
+}
+
+/// Traces rays through a [`World`].
+pub struct Tracer<'w> {
+    pub world: &'w World,
+    pub max_depth: u32,
+}
+
+impl Tracer<'_> {
+    /// The colour seen along a primary ray.
+    pub fn primary(&self, ray: &Ray, scratch: &mut Scratch, counters: &mut Counters) -> DVec3 {
+        counters.primary += 1;
+        self.trace(ray, 0, 1.0, scratch, counters)
+    }
+
+    /// Whether a secondary ray of path weight `weight` leaving a hit at
+    /// `depth` is traced; counts the cut when not.
+    #[inline]
+    fn allowed(&self, depth: u32, weight: f64, counters: &mut Counters) -> bool {
+        if weight < self.world.threshold {
+            counters.cut_by_threshold += 1;
+            false
+        } else if depth >= self.max_depth {
+            counters.cut_by_depth += 1;
+            false
+        } else {
+            true
+        }
+    }
+
+    /// The colour along `ray` (unit direction), `depth` bounces deep, with
+    /// path weight `weight`.
+    pub fn trace(&self, ray: &Ray, depth: u32, weight: f64, scratch: &mut Scratch, counters: &mut Counters) -> DVec3 {
+        let w = self.world;
+        let Some(hit) = w.intersect(ray, 0.0, f64::INFINITY, scratch) else {
+            return w.background;
+        };
+        let s = w.surface(ray, &hit);
+        let m = w.materials[s.material as usize];
+        let front = s.n.dot(ray.d) < 0.0;
+        let n = if front { s.n } else { -s.n };
+        let v = -ray.d;
+        let c = m.color;
+        let mut out = m.ka * w.ambient * c;
+
+        let shadow_origin = offset(s.p, n, s.eps);
+        for light in &w.lights {
+            let to = light.position - s.p;
+            let dist = to.length();
+            if !(dist > 0.0) {
+                continue;
+            }
+            let l = to / dist;
+            let ndl = n.dot(l);
+            if ndl <= 0.0 {
+                continue;
+            }
+            counters.shadow += 1;
+            let vis = w.transmission(&Ray::new(shadow_origin, l), dist, scratch);
+            if vis <= 0.0 {
+                continue;
+            }
+            let r = 2.0 * ndl * n - l;
+            let spec = if m.ks != 0.0 { m.ks * r.dot(v).max(0.0).powf(m.exponent) } else { 0.0 };
+            out += vis * light.intensity * (m.kd * ndl * c + DVec3::splat(spec));
+        }
+
+        if m.reflective && m.ks != 0.0 && self.allowed(depth, weight * m.ks, counters) {
+            counters.reflected += 1;
+            let r = Ray::new(offset(s.p, n, s.eps), reflect(ray.d, n).normalize());
+            out += m.ks * self.trace(&r, depth + 1, weight * m.ks, scratch, counters);
+        }
+
+        if m.transparent && m.kt != 0.0 && self.allowed(depth, weight * m.kt, counters) {
+            counters.refracted += 1;
+            let eta = if !s.solid {
+                1.0
+            } else if front {
+                1.0 / m.ior
+            } else {
+                m.ior
+            };
+            let r = match refract(ray.d, n, eta) {
+                Some(t) => Ray::new(offset(s.p, -n, s.eps), t),
+                None => {
+                    counters.total_internal += 1;
+                    Ray::new(offset(s.p, n, s.eps), reflect(ray.d, n).normalize())
+                }
+            };
+            out += m.kt * self.trace(&r, depth + 1, weight * m.kt, scratch, counters);
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn snell_and_total_internal_reflection() {
+        let n = DVec3::Y;
+        let d = DVec3::new(1.0, -1.0, 0.0).normalize();
+        let t = refract(d, n, 1.0 / 1.5).unwrap();
+        let sin_t = t.x;
+        assert!((sin_t - (45f64.to_radians().sin() / 1.5)).abs() < 1e-12);
+        // From glass to air at 45 degrees: beyond the critical angle (41.8).
+        assert!(refract(d, n, 1.5).is_none());
+        assert_eq!(reflect(d, n), DVec3::new(1.0, 1.0, 0.0).normalize());
+    }
+}

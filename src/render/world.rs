@@ -1,0 +1,430 @@
+//! The render-ready form of a [`Scene`], built once per render.
+//!
+//! - Every primitive becomes a [`Leaf`]: its geometry in object space, its
+//!   object-to-world transform with the inverse and normal matrix cached
+//!   (for CSG operands, every enclosing level's matrix composed in), its
+//!   material and its world bounds.
+//! - CSG objects become post-order [`CsgTree`]s over leaves.
+//! - Polyhedra become [`Mesh`]es with their own BVH.
+//! - Bounded top-level objects go into one scene BVH (`f64`); unbounded ones
+//!   (planes, quadrics, CSG whose result is unbounded) into a flat list
+//!   tested for every ray.
+//!
+//! Nothing here allocates per ray: the CSG and mesh-crossing buffers are a
+//! per-thread [`CsgScratch`] passed in by the caller.
+
+use super::RenderError;
+use super::accel::{Aabb, BoxRay, Bvh};
+use super::camera::Camera;
+use super::geometry::csg::{CsgScratch, compose};
+use super::geometry::{CsgNode, CsgTree, Geom, Interval, Mesh, Transform};
+use super::light::PointLight;
+use super::material::Material;
+use super::ray::{Hit, NO_LEAF, Ray};
+use crate::scene::{CsgOp, Object, Scene, Shape};
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// A primitive ready to intersect.
+#[derive(Clone, Debug)]
+pub struct Leaf {
+    pub geom: Geom,
+    pub xf: Option<Transform>,
+    pub material: u32,
+    /// World bounds; `None` when unbounded.
+    pub bounds: Option<Aabb<f64>>,
+}
+
+/// A top-level object.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Top {
+    Leaf(u32),
+    Csg(u32),
+}
+
+/// Everything a ray needs, in render-ready form.
+#[derive(Debug)]
+pub struct World {
+    pub leaves: Vec<Leaf>,
+    pub meshes: Vec<Mesh>,
+    pub csgs: Vec<CsgTree>,
+    pub objects: Vec<Top>,
+    /// BVH over `bounded` (its `order` indexes that list).
+    pub bvh: Bvh<f64>,
+    /// Top-level objects with finite bounds, as indices into `objects`.
+    pub bounded: Vec<u32>,
+    pub unbounded: Vec<u32>,
+    pub materials: Vec<Material>,
+    pub lights: Vec<PointLight>,
+    pub camera: Camera,
+    pub background: DVec3,
+    pub ambient: DVec3,
+    pub threshold: f64,
+    /// Triangles over all polyhedra (for statistics).
+    pub triangles: usize,
+}
+
+/// The shading data of the kept hit.
+#[derive(Clone, Copy, Debug)]
+pub struct Surface {
+    pub p: DVec3,
+    /// Unit outward normal (reversed for surfaces of subtracted operands).
+    pub n: DVec3,
+    /// Distance to move a spawned ray's origin off the surface (world units).
+    pub eps: f64,
+    pub material: u32,
+    /// The primitive encloses a volume (refraction bends at it).
+    pub solid: bool,
+}
+
+/// Per-thread buffers.
+#[derive(Debug, Default)]
+pub struct Scratch {
+    pub csg: CsgScratch,
+}
+
+fn transform_bounds(b: &Aabb<f64>, xf: Option<&Transform>) -> Aabb<f64> {
+    let Some(xf) = xf else { return *b };
+    let mut out = Aabb::EMPTY;
+    for k in 0..8 {
+        let corner = DVec3::new(
+            if k & 1 == 0 { b.min[0] } else { b.max[0] },
+            if k & 2 == 0 { b.min[1] } else { b.max[1] },
+            if k & 4 == 0 { b.min[2] } else { b.max[2] },
+        );
+        out.grow_point(xf.point_to_world(corner).to_array());
+    }
+    // Widen by the rounding of the corner transforms.
+    let pad = (0..3).map(|a| out.min[a].abs().max(out.max[a].abs())).fold(0.0, f64::max) * 1e-12;
+    for a in 0..3 {
+        out.min[a] -= pad;
+        out.max[a] += pad;
+    }
+    out
+}
+
+fn intersect_boxes(a: &Aabb<f64>, b: &Aabb<f64>) -> Aabb<f64> {
+    let mut out = *a;
+    for k in 0..3 {
+        out.min[k] = a.min[k].max(b.min[k]);
+        out.max[k] = a.max[k].min(b.max[k]);
+    }
+    out
+}
+
+fn union_boxes(a: &Aabb<f64>, b: &Aabb<f64>) -> Aabb<f64> {
+    let mut out = *a;
+    out.grow(b);
+    out
+}
+
+struct Builder<'s> {
+    leaves: Vec<Leaf>,
+    materials: Vec<Material>,
+    polyhedra: Vec<&'s crate::scene::Polyhedron>,
+}
+
+impl<'s> Builder<'s> {
+    fn leaf(&mut self, object: &'s Object, xf: Option<Transform>) -> u32 {
+        let geom = match &object.shape {
+            Shape::Sphere { center, radius } => Geom::Sphere { c: *center, r: *radius },
+            Shape::Cuboid { min, size } => Geom::Cuboid { min: *min, max: *min + *size },
+            Shape::RectXz { x_min, x_max, z_min, z_max, y } => {
+                Geom::Rect { x: [*x_min, *x_max], z: [*z_min, *z_max], y: *y }
+            }
+            Shape::Triangle { vertices } => Geom::Triangle { v: *vertices },
+            Shape::Plane { point, normal } => Geom::Plane { p: *point, n: *normal },
+            Shape::Quadric { coefficients } => Geom::Quadric { q: *coefficients },
+            Shape::Polyhedron(p) => {
+                self.polyhedra.push(p);
+                Geom::Mesh(self.polyhedra.len() as u32 - 1)
+            }
+            Shape::Csg(_) => unreachable!("CSG nodes are flattened by the caller"),
+        };
+        self.materials.push(Material::from_scene(&object.material));
+        self.leaves.push(Leaf { geom, xf, material: self.materials.len() as u32 - 1, bounds: None });
+        self.leaves.len() as u32 - 1
+    }
+}
+
+impl World {
+    /// Converts a scene (runs on the current rayon pool: meshes build in
+    /// parallel).
+    pub fn build(scene: &Scene) -> Result<World, RenderError> {
+        let camera = Camera::new(&scene.viewport).map_err(RenderError::Viewport)?;
+        let mut b = Builder { leaves: Vec::new(), materials: Vec::new(), polyhedra: Vec::new() };
+        let mut csgs = Vec::new();
+        let mut objects = Vec::new();
+        let singular = |index: usize| RenderError::SingularTransform { object: index + 1 };
+        for (index, object) in scene.objects.iter().enumerate() {
+            let own = match &object.transform {
+                Some(m) => Some(Transform::new(*m).ok_or_else(|| singular(index))?),
+                None => None,
+            };
+            if !matches!(object.shape, Shape::Csg(_)) {
+                objects.push(Top::Leaf(b.leaf(object, own)));
+                continue;
+            }
+            // Iterative post-order walk: (object, enclosing transform, expanded).
+            let mut nodes = Vec::new();
+            let mut stack: Vec<(&Object, Option<Transform>, bool)> = vec![(object, None, false)];
+            while let Some((o, outer, expanded)) = stack.pop() {
+                let own = match &o.transform {
+                    Some(m) => Some(Transform::new(*m).ok_or_else(|| singular(index))?),
+                    None => None,
+                };
+                let xf = compose(outer.as_ref(), own.as_ref()).ok_or_else(|| singular(index))?;
+                match &o.shape {
+                    Shape::Csg(c) if !expanded => {
+                        stack.push((o, outer, true));
+                        stack.push((&c.right, xf, false));
+                        stack.push((&c.left, xf, false));
+                    }
+                    Shape::Csg(c) => nodes.push(CsgNode::Op(c.op)),
+                    _ => nodes.push(CsgNode::Leaf(b.leaf(o, xf))),
+                }
+            }
+            csgs.push(CsgTree { nodes, bounds: None });
+            objects.push(Top::Csg(csgs.len() as u32 - 1));
+        }
+        let Builder { mut leaves, materials, polyhedra } = b;
+        let meshes: Vec<Mesh> = polyhedra.par_iter().map(|p| Mesh::new(p)).collect();
+        let triangles = meshes.iter().map(|m| m.tris.len()).sum();
+        for leaf in &mut leaves {
+            leaf.bounds = leaf.geom.bounds(&meshes).map(|bb| transform_bounds(&bb, leaf.xf.as_ref()));
+        }
+        for tree in &mut csgs {
+            let mut stack: Vec<Option<Aabb<f64>>> = Vec::new();
+            for node in &tree.nodes {
+                match node {
+                    CsgNode::Leaf(l) => stack.push(leaves[*l as usize].bounds),
+                    CsgNode::Op(op) => {
+                        let r = stack.pop().flatten();
+                        let l = stack.pop().flatten();
+                        stack.push(match (op, l, r) {
+                            (CsgOp::Union, Some(a), Some(b)) => Some(union_boxes(&a, &b)),
+                            (CsgOp::Union, _, _) => None,
+                            (CsgOp::Intersection, Some(a), Some(b)) => Some(intersect_boxes(&a, &b)),
+                            (CsgOp::Intersection, a, b) => a.or(b),
+                            (CsgOp::Difference, a, _) => a,
+                        });
+                    }
+                }
+            }
+            tree.bounds = stack.pop().flatten();
+        }
+        let bounds_of = |top: &Top| match top {
+            Top::Leaf(l) => leaves[*l as usize].bounds,
+            Top::Csg(c) => csgs[*c as usize].bounds,
+        };
+        let mut bounded = Vec::new();
+        let mut unbounded = Vec::new();
+        let mut boxes = Vec::new();
+        for (i, top) in objects.iter().enumerate() {
+            match bounds_of(top) {
+                Some(bb) => {
+                    bounded.push(i as u32);
+                    boxes.push(bb);
+                }
+                None => unbounded.push(i as u32),
+            }
+        }
+        let bvh = Bvh::build(&boxes);
+        Ok(World {
+            leaves,
+            meshes,
+            csgs,
+            objects,
+            bvh,
+            bounded,
+            unbounded,
+            materials,
+            lights: scene.lights.iter().map(PointLight::from_scene).collect(),
+            camera,
+            background: scene.background,
+            ambient: scene.ambient,
+            threshold: scene.effects.adaptive_threshold,
+            triangles,
+        })
+    }
+
+    /// The ray in a leaf's object space (direction not renormalised).
+    #[inline]
+    fn local(leaf: &Leaf, ray: &Ray) -> (DVec3, DVec3) {
+        match &leaf.xf {
+            Some(xf) => (xf.point_to_object(ray.o), xf.vector_to_object(ray.d)),
+            None => (ray.o, ray.d),
+        }
+    }
+
+    /// The nearest hit in `(t_min, t_max)`.
+    pub fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64, scratch: &mut Scratch) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        let mut t_max = t_max;
+        let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
+        self.bvh.traverse(&br, t_min, t_max, |first, end, t_max| {
+            for k in first..end {
+                let object = self.bounded[self.bvh.order[k] as usize];
+                if let Some(h) = self.hit_object(object, ray, t_min, *t_max, scratch) {
+                    *t_max = h.t;
+                    best = Some(h);
+                }
+            }
+            false
+        });
+        if let Some(h) = best {
+            t_max = h.t;
+        }
+        for &object in &self.unbounded {
+            if let Some(h) = self.hit_object(object, ray, t_min, t_max, scratch) {
+                t_max = h.t;
+                best = Some(h);
+            }
+        }
+        best
+    }
+
+    fn hit_object(&self, object: u32, ray: &Ray, t_min: f64, t_max: f64, scratch: &mut Scratch) -> Option<Hit> {
+        match self.objects[object as usize] {
+            Top::Leaf(l) => {
+                let leaf = &self.leaves[l as usize];
+                let (o, d) = Self::local(leaf, ray);
+                let (t, sub) = leaf.geom.first(&self.meshes, o, d, t_min, t_max)?;
+                Some(Hit { t, leaf: l, sub, flip: false })
+            }
+            Top::Csg(c) => {
+                let (s, e) = self.csg_intervals(c, ray, scratch);
+                first_end(&scratch.csg.arena[s..e], t_min, t_max)
+            }
+        }
+    }
+
+    /// Evaluates a CSG tree along the whole line of `ray`; returns the range
+    /// of the result in `scratch.csg.arena`.
+    pub fn csg_intervals(&self, csg: u32, ray: &Ray, scratch: &mut Scratch) -> (usize, usize) {
+        let tree = &self.csgs[csg as usize];
+        let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
+        tree.evaluate(&mut scratch.csg, |l, out: &mut Vec<Interval>, hits| {
+            let leaf = &self.leaves[l as usize];
+            if let Some(b) = &leaf.bounds {
+                let node = super::accel::Node { bounds: [b.min, b.max], offset: 0, count: 1, axis: 0 };
+                if node.hit(&br, f64::NEG_INFINITY, f64::INFINITY).is_none() {
+                    return;
+                }
+            }
+            let (o, d) = Self::local(leaf, ray);
+            leaf.geom.intervals(&self.meshes, o, d, l, out, hits);
+        })
+    }
+
+    /// The fraction of a light's intensity that reaches along `ray` over
+    /// `(0, t_max)`: every crossed surface of a transparent blocker
+    /// multiplies it by its `kt`, an opaque one stops it (any-hit traversal).
+    pub fn transmission(&self, ray: &Ray, t_max: f64, scratch: &mut Scratch) -> f64 {
+        let mut s = 1.0;
+        let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
+        self.bvh.traverse(&br, 0.0, t_max, |first, end, _| {
+            for k in first..end {
+                let object = self.bounded[self.bvh.order[k] as usize];
+                if self.attenuate(object, ray, t_max, scratch, &mut s) {
+                    return true;
+                }
+            }
+            false
+        });
+        if s > 0.0 {
+            for &object in &self.unbounded {
+                if self.attenuate(object, ray, t_max, scratch, &mut s) {
+                    break;
+                }
+            }
+        }
+        s
+    }
+
+    /// Multiplies `s` by the transmission of every crossing of one object;
+    /// `true` once `s` is 0.
+    fn attenuate(&self, object: u32, ray: &Ray, t_max: f64, scratch: &mut Scratch, s: &mut f64) -> bool {
+        match self.objects[object as usize] {
+            Top::Leaf(l) => {
+                let leaf = &self.leaves[l as usize];
+                let kt = self.materials[leaf.material as usize].shadow_transmission();
+                let (o, d) = Self::local(leaf, ray);
+                leaf.geom.for_each_hit(&self.meshes, o, d, 0.0, t_max, &mut |_, _| {
+                    *s *= kt;
+                    *s == 0.0
+                })
+            }
+            Top::Csg(c) => {
+                let (a, e) = self.csg_intervals(c, ray, scratch);
+                for iv in &scratch.csg.arena[a..e] {
+                    let ends: &[(f64, u32)] =
+                        if iv.t0 == iv.t1 { &[(iv.t0, iv.e0.leaf)] } else { &[(iv.t0, iv.e0.leaf), (iv.t1, iv.e1.leaf)] };
+                    for &(t, leaf) in ends {
+                        if t > 0.0 && t < t_max && leaf != NO_LEAF {
+                            let m = self.leaves[leaf as usize].material;
+                            *s *= self.materials[m as usize].shadow_transmission();
+                            if *s == 0.0 {
+                                return true;
+                            }
+                        }
+                    }
+                }
+                false
+            }
+        }
+    }
+
+    /// Point, normal, offset and material of a hit.
+    pub fn surface(&self, ray: &Ray, hit: &Hit) -> Surface {
+        let leaf = &self.leaves[hit.leaf as usize];
+        let (o, d) = Self::local(leaf, ray);
+        let p_obj = leaf.geom.refine(&self.meshes, o + hit.t * d, hit.sub);
+        let n_obj = leaf.geom.normal(&self.meshes, p_obj, hit.sub);
+        let max_abs = |v: DVec3| v.abs().max_element();
+        // Self-intersection offset: proportional to the magnitude of the
+        // coordinates the hit was computed in (and, for primitives without
+        // an exact refinement, to the distance travelled), carried to world
+        // space by the transform's norm; never one fixed epsilon.
+        let mut eps_obj = leaf.geom.eps() * max_abs(p_obj);
+        if matches!(leaf.geom, Geom::Quadric { .. }) {
+            eps_obj += super::geometry::EPS_F64 * (hit.t.abs() * max_abs(d) + max_abs(o));
+        }
+        let (p, n, eps) = match &leaf.xf {
+            Some(xf) => {
+                let p = xf.point_to_world(p_obj);
+                (p, xf.normal_to_world(n_obj), eps_obj * xf.scale + super::geometry::EPS_F64 * max_abs(p))
+            }
+            None => (p_obj, n_obj, eps_obj),
+        };
+        let mut n = n.normalize();
+        if !n.is_finite() {
+            // A degenerate gradient (the apex of a cone): face the ray.
+            n = -ray.d;
+        }
+        if hit.flip {
+            n = -n;
+        }
+        // A floor for hits at the coordinate origin, where magnitude is 0.
+        let eps = eps.max(1e-300);
+        Surface { p, n, eps, material: leaf.material, solid: leaf.geom.has_interior() }
+    }
+}
+
+/// The first interval end in `(t_min, t_max)` as a hit.
+fn first_end(intervals: &[Interval], t_min: f64, t_max: f64) -> Option<Hit> {
+    for iv in intervals {
+        let (t, e) = if iv.t0 > t_min {
+            (iv.t0, iv.e0)
+        } else if iv.t1 > t_min {
+            (iv.t1, iv.e1)
+        } else {
+            continue;
+        };
+        if t < t_max && e.leaf != NO_LEAF {
+            return Some(Hit { t, leaf: e.leaf, sub: e.sub, flip: e.flip });
+        }
+        return None;
+    }
+    None
+}

@@ -26,3 +26,58 @@ pub fn write_atomic_with(
     temp.persist(path).map_err(|e| e.error)?;
     Ok(())
 }
+
+/// Why bytes are not a scene text.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum TextError {
+    #[error("the file is UTF-16 text (it starts with a byte-order mark); save it as UTF-8")]
+    Utf16,
+    #[error("the file is not UTF-8 text: invalid byte 0x{byte:02x} at line {line}, column {column}")]
+    NotUtf8 { byte: u8, line: usize, column: usize },
+    #[error("the file contains a NUL byte at line {line}, column {column}: it looks binary, not a text file")]
+    Nul { line: usize, column: usize },
+}
+
+/// Decodes a text file: UTF-8 (a BOM is dropped); UTF-16, other encodings
+/// and NUL bytes are refused with the position of the first bad byte.
+pub fn decode_text(bytes: &[u8]) -> Result<String, TextError> {
+    if bytes.starts_with(&[0xff, 0xfe]) || bytes.starts_with(&[0xfe, 0xff]) {
+        return Err(TextError::Utf16);
+    }
+    let bytes = bytes.strip_prefix(&[0xef, 0xbb, 0xbf]).unwrap_or(bytes);
+    let position = |offset: usize| {
+        let before = &bytes[..offset];
+        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+        let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        let column = String::from_utf8_lossy(&before[line_start..]).chars().count() + 1;
+        (line, column)
+    };
+    match std::str::from_utf8(bytes) {
+        Ok(text) => {
+            if let Some(offset) = text.bytes().position(|b| b == 0) {
+                let (line, column) = position(offset);
+                return Err(TextError::Nul { line, column });
+            }
+            Ok(text.to_string())
+        }
+        Err(e) => {
+            let offset = e.valid_up_to();
+            let (line, column) = position(offset);
+            Err(TextError::NotUtf8 { byte: bytes[offset], line, column })
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn text_decoding_names_the_bad_position() {
+        assert_eq!(decode_text(b"1 2\n3").unwrap(), "1 2\n3");
+        assert_eq!(decode_text(b"\xef\xbb\xbf1").unwrap(), "1");
+        assert_eq!(decode_text(b"\xff\xfe1\x00"), Err(TextError::Utf16));
+        assert_eq!(decode_text(b"1\n2 \xc3"), Err(TextError::NotUtf8 { byte: 0xc3, line: 2, column: 3 }));
+        assert_eq!(decode_text(b"1\n\x00"), Err(TextError::Nul { line: 2, column: 1 }));
+    }
+}

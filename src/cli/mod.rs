@@ -170,6 +170,38 @@ pub enum Outcome {
 /// A subcommand that could not run (exit 2).
 pub type Failure = miette::Report;
 
+/// A scene text read from a file or standard input, with the name that
+/// diagnostics show for it.
+pub struct Source {
+    pub name: String,
+    pub text: String,
+}
+
+/// Reads a text file (`-` is standard input), refusing what is not UTF-8
+/// text with a message naming the file and the line and column.
+pub fn read_source(path: &std::path::Path) -> Result<Source, Failure> {
+    use std::io::Read;
+    let (name, bytes) = if path.as_os_str() == "-" {
+        let mut bytes = Vec::new();
+        std::io::stdin()
+            .read_to_end(&mut bytes)
+            .map_err(|e| miette::miette!(code = "io::read", "cannot read standard input: {e}"))?;
+        ("<stdin>".to_string(), bytes)
+    } else {
+        let bytes = std::fs::read(path)
+            .map_err(|e| miette::miette!(code = "io::read", "cannot read {}: {e}", path.display()))?;
+        (path.display().to_string(), bytes)
+    };
+    let text = scenetool::util::decode_text(&bytes)
+        .map_err(|e| miette::miette!(code = "io::encoding", "{name}: {e}"))?;
+    Ok(Source { name, text })
+}
+
+/// Whether colour should be used on a stream.
+pub fn use_color(stream_is_terminal: bool) -> bool {
+    stream_is_terminal && std::env::var_os("NO_COLOR").is_none()
+}
+
 pub fn dispatch(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Lint(args) => lint::run(args),

@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 
 fn fixtures(dir: &str) -> Vec<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures").join(dir);
-    let mut files: Vec<PathBuf> = walk(&root).into_iter().filter(|p| p.extension().is_some_and(|e| e == "scene")).collect();
+    let mut files: Vec<PathBuf> =
+        walk(&root).into_iter().filter(|p| p.extension().is_some_and(|e| e == "scene")).collect();
     files.sort();
     assert!(!files.is_empty(), "no fixtures in {}", root.display());
     files
@@ -86,7 +87,12 @@ fn spans_point_at_their_text() {
         let mut index = 0;
         scene.walk_objects(|object, _| {
             let spans = &parsed.spans.objects[index];
-            assert_eq!(&source[spans.type_code.range()], object.shape.type_code().to_string(), "{}", path.display());
+            assert_eq!(
+                &source[spans.type_code.range()],
+                object.shape.type_code().to_string(),
+                "{}",
+                path.display()
+            );
             let flag = |b: bool| if b { "1" } else { "0" };
             assert_eq!(&source[spans.fields[10].range()], flag(object.transform.is_some()));
             assert_eq!(&source[spans.fields[0].range()], flag(object.material.reflective));
@@ -105,7 +111,11 @@ fn spans_point_at_their_text() {
 fn documentation_lists_every_attribute_and_diagnostic_code() {
     let doc = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/format.md"));
     for attribute in scenetool::syntax::attributes::ATTRIBUTES {
-        assert!(doc.contains(&format!("`{}`", attribute.key)), "docs/format.md lacks attribute `{}`", attribute.key);
+        assert!(
+            doc.contains(&format!("`{}`", attribute.key)),
+            "docs/format.md lacks attribute `{}`",
+            attribute.key
+        );
     }
     for path in fixtures("invalid") {
         let code = format!("`scene::{}`", path.file_stem().unwrap().to_str().unwrap());

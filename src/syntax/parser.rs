@@ -319,11 +319,15 @@ impl<'a> Parser<'a> {
         if count.saturating_mul(6) > self.lexer.max_tokens_left() as u64 {
             self.error(
                 "scene::count_too_large",
-                format!("{count} lights need {} more numbers than the file holds", count.saturating_mul(6)),
+                format!(
+                    "{count} lights need {} numbers, more than the rest of the file holds",
+                    count.saturating_mul(6)
+                ),
                 count_span,
                 "light count",
-                None,
+                Some("each light is 6 numbers: intensity RGB and position xyz".into()),
             );
+            self.label_last(self.lexer.end_span(), "the file ends here");
             return Err(Stop);
         }
         let mut lights = Vec::with_capacity(count as usize);
@@ -704,8 +708,9 @@ impl<'a> Parser<'a> {
                 format!("{vertex_count} vertices and {face_count} faces need {needed} numbers, more than the rest of the file holds"),
                 vertex_count_span.to(face_count_span),
                 "counts",
-                None,
+                Some("a polyhedron is V F, then 3 numbers per vertex and 3 indices per face".into()),
             );
+            self.label_last(self.lexer.end_span(), "the file ends here");
             return Err(Stop);
         }
         let vertices_start = self.peek_span();

@@ -54,6 +54,23 @@ pub fn is_number(text: &str) -> bool {
     matches!(number_lexeme(text), Ok(("", _)))
 }
 
+/// `-?digits(.digits*)?`: the shape of nearly every number in real files,
+/// recognised without the general grammar: it more than halved the parse
+/// time of `cargo bench --bench parse` (see docs/performance.md).
+/// Everything else goes through [`is_number`].
+fn is_plain_decimal(bytes: &[u8]) -> bool {
+    let digits = bytes.strip_prefix(b"-").unwrap_or(bytes);
+    let integer_len = digits.iter().take_while(|b| b.is_ascii_digit()).count();
+    if integer_len == 0 {
+        return false;
+    }
+    match &digits[integer_len..] {
+        [] => true,
+        [b'.', fraction @ ..] => fraction.iter().all(u8::is_ascii_digit),
+        _ => false,
+    }
+}
+
 /// A cursor over the source text.
 #[derive(Debug, Clone)]
 pub struct Lexer<'a> {
@@ -180,7 +197,7 @@ impl<'a> Lexer<'a> {
             Some(eq) if eq > start => {
                 TokenKind::Attribute { key: &self.source[start..eq], value: &self.source[eq + 1..end] }
             }
-            _ if is_number(text) => TokenKind::Number(text),
+            _ if is_plain_decimal(text.as_bytes()) || is_number(text) => TokenKind::Number(text),
             _ => TokenKind::Word(text),
         };
         Some(Token { kind, span })
@@ -208,6 +225,16 @@ mod tests {
         for text in ["nan", "inf", "1e", "1.2.3", "--1", ".", "e5", "1,5"] {
             assert!(!is_number(text), "{text}");
         }
+    }
+
+    #[test]
+    fn the_fast_path_agrees_with_the_grammar() {
+        for text in ["0", "-12", "3.25", "7.", "-0.5", "", "-", ".5", "1e3", "1-2", "--1", "1.2.3", "+1"] {
+            if is_plain_decimal(text.as_bytes()) {
+                assert!(is_number(text), "{text}");
+            }
+        }
+        assert!(is_plain_decimal(b"-0.125") && is_plain_decimal(b"42") && !is_plain_decimal(b".5"));
     }
 
     #[test]

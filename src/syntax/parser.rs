@@ -886,11 +886,11 @@ impl<'a> Parser<'a> {
         if kind == ValueKind::Text {
             return match value.strip_prefix('"').and_then(|v| v.strip_suffix('"')) {
                 Some(text) if value.len() >= 2 => Some(AttributeValue::Text(text.to_string())),
-                _ => bad(self, format!("found `{value}`")),
+                _ => bad(self, format!("found `{}`", truncate(value))),
             };
         }
         if !super::token::is_number(value) {
-            return bad(self, format!("found `{value}`"));
+            return bad(self, format!("found `{}`", truncate(value)));
         }
         let number: f64 = value.parse().unwrap_or(f64::NAN);
         let ok = match kind {
@@ -899,7 +899,11 @@ impl<'a> Parser<'a> {
             ValueKind::Count => is_integer_text(value) && number >= 1.0 && number <= u32::MAX as f64,
             ValueKind::Text => unreachable!(),
         };
-        if ok { Some(AttributeValue::Number(number)) } else { bad(self, format!("found {value}")) }
+        if ok {
+            Some(AttributeValue::Number(number))
+        } else {
+            bad(self, format!("found {}", truncate(value)))
+        }
     }
 
     // ----- Numbers -------------------------------------------------------
@@ -911,7 +915,7 @@ impl<'a> Parser<'a> {
         if !value.is_finite() {
             self.error(
                 "scene::non_finite",
-                format!("{text} is too large to be a finite number"),
+                format!("{} is too large to be a finite number", truncate(text)),
                 token.span,
                 what,
                 Some(format!("this is {what} of {}", ctx.element)),
@@ -966,7 +970,7 @@ impl<'a> Parser<'a> {
                 };
                 self.error(
                     "scene::flag",
-                    format!("{what} must be 0 or 1, found {text}"),
+                    format!("{what} must be 0 or 1, found {}", truncate(text)),
                     token.span,
                     what,
                     Some(help),
@@ -987,7 +991,7 @@ impl<'a> Parser<'a> {
         if value.fract() == 0.0 && value >= 0.0 && value < u64::MAX as f64 {
             self.error(
                 "scene::integer",
-                format!("{what} must be an integer, found {text}"),
+                format!("{what} must be an integer, found {}", truncate(text)),
                 token.span,
                 what,
                 Some(format!("write `{}` without a fraction or exponent", value as u64)),
@@ -996,7 +1000,7 @@ impl<'a> Parser<'a> {
         }
         self.error(
             "scene::integer",
-            format!("{what} must be a non-negative integer, found {text}"),
+            format!("{what} must be a non-negative integer, found {}", truncate(text)),
             token.span,
             what,
             Some(format!("this is {what} of {}", ctx.element)),

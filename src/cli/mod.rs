@@ -145,6 +145,26 @@ pub struct ConvertArgs {
     /// Export format (default: from the output extension).
     #[arg(long)]
     pub to: Option<ExportFormat>,
+    /// Import: apply glTF node transforms to the vertices instead of writing
+    /// each object's matrix (IsAffineTransformed).
+    #[arg(long)]
+    pub bake_transforms: bool,
+    /// Import: accept buffer, image, MTL and texture paths that leave the
+    /// model's folder (absolute or `../`).
+    #[arg(long)]
+    pub allow_outside_paths: bool,
+    /// Import: the source's up axis; the scene is Y-up.
+    #[arg(long, value_enum, default_value_t = UpAxisArg::Y)]
+    pub up_axis: UpAxisArg,
+    /// Import: reverse the winding of every face (for clockwise sources).
+    #[arg(long)]
+    pub flip_winding: bool,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum UpAxisArg {
+    Y,
+    Z,
 }
 
 #[derive(Args, Debug)]

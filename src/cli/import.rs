@@ -56,14 +56,17 @@ pub fn run(args: ConvertArgs) -> Result<Outcome, Failure> {
     })?;
     let scene = match &args.into {
         Some(into) => {
-            let text = std::fs::read_to_string(into)
-                .map_err(|e| miette!("{}: cannot read: {e}", into.display()))?;
+            let text =
+                std::fs::read_to_string(into).map_err(|e| miette!("{}: cannot read: {e}", into.display()))?;
             let parsed = scenetool::syntax::parse_str(&text);
             match parsed.scene {
-                Some(existing) if !parsed.diagnostics.has_errors() => import::append_into(existing, imported.scene),
+                Some(existing) if !parsed.diagnostics.has_errors() => {
+                    import::append_into(existing, imported.scene)
+                }
                 _ => {
                     let name = into.display().to_string();
-                    let report = scenetool::diag::render_report(&parsed.diagnostics, &name, &text, false, 100);
+                    let report =
+                        scenetool::diag::render_report(&parsed.diagnostics, &name, &text, false, 100);
                     return Err(miette!(
                         help = "fix the scene first (scenetool lint shows every problem)",
                         "{name} has errors, so the mesh cannot be added to it\n{report}"

@@ -26,7 +26,8 @@ const COMPRESSION_HELP: &str = "decompress the model first, e.g. `gltf-transform
 
 /// Imports a `.gltf` or `.glb` file.
 pub fn import(path: &Path, options: &ImportOptions) -> Result<Import, ImportError> {
-    let bytes = std::fs::read(path).map_err(|source| ImportError::Read { path: path.to_path_buf(), source })?;
+    let bytes =
+        std::fs::read(path).map_err(|source| ImportError::Read { path: path.to_path_buf(), source })?;
     import_slice(path, &bytes, options)
 }
 
@@ -57,7 +58,8 @@ pub fn import_slice(path: &Path, bytes: &[u8], options: &ImportOptions) -> Resul
     let document = gltf::Document::from_json(root).map_err(|e| match e {
         gltf::Error::Validation(errors) => {
             let list: Vec<String> = errors.iter().take(5).map(|(p, e)| format!("{p}: {e}")).collect();
-            let more = if errors.len() > 5 { format!(" (and {} more)", errors.len() - 5) } else { String::new() };
+            let more =
+                if errors.len() > 5 { format!(" (and {} more)", errors.len() - 5) } else { String::new() };
             gltf_error(
                 path,
                 format!("invalid glTF: {}{more}", list.join("; ")),
@@ -103,7 +105,11 @@ fn strip_supported_required(path: &Path, value: &mut serde_json::Value) -> Resul
                  (e.g. with gltf-transform)"
             ),
         };
-        return Err(ImportError::UnsupportedExtension { path: path.to_path_buf(), extension: ext.to_string(), help });
+        return Err(ImportError::UnsupportedExtension {
+            path: path.to_path_buf(),
+            extension: ext.to_string(),
+            help,
+        });
     }
     required.retain(|e| e.as_str() != Some("KHR_mesh_quantization"));
     Ok(())
@@ -245,7 +251,10 @@ fn walk(
                     extras.lights.push(Light { intensity: color * scale, position, radius: None });
                     warnings.push(warning(
                         "import::light",
-                        format!("{}: spot light{name} imported as a point light (its cone is dropped)", path.display()),
+                        format!(
+                            "{}: spot light{name} imported as a point light (its cone is dropped)",
+                            path.display()
+                        ),
                     ));
                 }
                 gltf::khr_lights_punctual::Kind::Directional => warnings.push(warning(
@@ -262,7 +271,7 @@ fn walk(
         let scale = world.x_axis.truncate().length()
             * world.y_axis.truncate().length()
             * world.z_axis.truncate().length();
-        if !(det.abs() > 1e-12 * scale) || !world.is_finite() {
+        if !world.is_finite() || det.is_nan() || det.abs() <= 1e-12 * scale {
             warnings.push(warning(
                 "import::singular_transform",
                 format!(
@@ -295,8 +304,8 @@ fn walk(
                 ));
                 continue;
             };
-            let mut vertices =
-                read_vec3(&accessor, buffers).map_err(|m| gltf_error(path, format!("{label}: POSITION {m}"), None))?;
+            let mut vertices = read_vec3(&accessor, buffers)
+                .map_err(|m| gltf_error(path, format!("{label}: POSITION {m}"), None))?;
             if let Some(v) = vertices.iter().find(|v| !v.is_finite()) {
                 return Err(gltf_error(path, format!("{label}: vertex position {v} is not finite"), None));
             }
@@ -341,11 +350,8 @@ fn walk(
                 .or(mesh.name())
                 .map(str::to_string)
                 .unwrap_or_else(|| format!("node{}", node.index()));
-            let name = if primitive_count > 1 {
-                format!("{base_name}/{}", primitive.index())
-            } else {
-                base_name
-            };
+            let name =
+                if primitive_count > 1 { format!("{base_name}/{}", primitive.index()) } else { base_name };
             parts.push(MeshPart { name: Some(name), material, texture, vertices, faces, transform });
         }
     }
@@ -363,7 +369,10 @@ fn walk(
     for (name, count) in modes {
         warnings.push(warning(
             "import::primitive_mode",
-            format!("{}: {count} primitive(s) of {name} skipped: the format has only surfaces", path.display()),
+            format!(
+                "{}: {count} primitive(s) of {name} skipped: the format has only surfaces",
+                path.display()
+            ),
         ));
     }
     extras.materials = materials.len();
@@ -433,7 +442,9 @@ fn read_vec3(accessor: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> Resul
         DataType::F32 => read!(f32, widen),
         DataType::I8 => read!(i8, |x: i8| if normalized { (x as f64 / 127.0).max(-1.0) } else { x as f64 }),
         DataType::U8 => read!(u8, |x: u8| if normalized { x as f64 / 255.0 } else { x as f64 }),
-        DataType::I16 => read!(i16, |x: i16| if normalized { (x as f64 / 32767.0).max(-1.0) } else { x as f64 }),
+        DataType::I16 => {
+            read!(i16, |x: i16| if normalized { (x as f64 / 32767.0).max(-1.0) } else { x as f64 })
+        }
         DataType::U16 => read!(u16, |x: u16| if normalized { x as f64 / 65535.0 } else { x as f64 }),
         DataType::U32 => read!(u32, |x: u32| x as f64),
     };
@@ -479,13 +490,17 @@ fn read_indices(accessor: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> Re
     let get = |b: gltf::Buffer| buffers.get(b.index()).map(|d| d.0.as_slice());
     let missing = || format!("accessor {} lies outside its buffer", accessor.index());
     let out: Vec<u32> = match accessor.data_type() {
-        DataType::U8 => {
-            gltf::accessor::Iter::<u8>::new(accessor.clone(), get).ok_or_else(missing)?.map(u32::from).collect()
+        DataType::U8 => gltf::accessor::Iter::<u8>::new(accessor.clone(), get)
+            .ok_or_else(missing)?
+            .map(u32::from)
+            .collect(),
+        DataType::U16 => gltf::accessor::Iter::<u16>::new(accessor.clone(), get)
+            .ok_or_else(missing)?
+            .map(u32::from)
+            .collect(),
+        DataType::U32 => {
+            gltf::accessor::Iter::<u32>::new(accessor.clone(), get).ok_or_else(missing)?.collect()
         }
-        DataType::U16 => {
-            gltf::accessor::Iter::<u16>::new(accessor.clone(), get).ok_or_else(missing)?.map(u32::from).collect()
-        }
-        DataType::U32 => gltf::accessor::Iter::<u32>::new(accessor.clone(), get).ok_or_else(missing)?.collect(),
         other => return Err(format!("accessor {} has component type {other:?}", accessor.index())),
     };
     Ok(out)
@@ -548,7 +563,8 @@ fn map_material(
         match image.source() {
             gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
                 // check_uris has already refused references that leave the folder.
-                let file = paths::resolve(dir, &paths::percent_decode(uri), options.allow_outside_paths).ok()?;
+                let file =
+                    paths::resolve(dir, &paths::percent_decode(uri), options.allow_outside_paths).ok()?;
                 if !file.is_file() {
                     warnings.push(warning(
                         "import::missing_texture",

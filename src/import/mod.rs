@@ -211,18 +211,16 @@ pub fn append_into(mut existing: Scene, imported: Scene) -> Scene {
     existing
 }
 
-/// Relative tolerance below which a triangle counts as collinear: the sine
-/// of its angle at the first vertex.
-const DEGENERATE_SINE: f64 = 1e-12;
+/// Relative tolerance below which a triangle counts as collinear: twice its
+/// area against its longest edge squared. The same test as the parser's
+/// `scene::degenerate_triangle`, so that nothing written is warned about.
+const DEGENERATE_RATIO: f64 = 1e-12;
 
 /// Whether a triangle has a repeated or collinear vertex (zero area).
 pub fn is_degenerate(a: DVec3, b: DVec3, c: DVec3) -> bool {
-    let e1 = b - a;
-    let e2 = c - a;
-    let cross = e1.cross(e2).length_squared();
-    let scale = e1.length_squared() * e2.length_squared();
-    // Non-finite values would make every comparison false; treat as degenerate.
-    !(cross > DEGENERATE_SINE * DEGENERATE_SINE * scale) || scale == 0.0
+    let longest = (b - a).length_squared().max((c - a).length_squared()).max((c - b).length_squared());
+    let doubled_area = (b - a).cross(c - a).length();
+    doubled_area.is_nan() || doubled_area <= DEGENERATE_RATIO * longest
 }
 
 /// The rotation that takes the source's up axis to +Y.
@@ -242,7 +240,7 @@ pub fn build_scene(
     mut parts: Vec<MeshPart>,
     extras: Extras,
     options: &ImportOptions,
-    warnings: Diagnostics,
+    mut warnings: Diagnostics,
 ) -> Result<Import, ImportError> {
     let up = up_axis_matrix(options.up_axis);
     parts.retain(|p| !p.faces.is_empty());
@@ -280,7 +278,6 @@ pub fn build_scene(
             hi = hi.max(w);
         }
         summary.vertices += part.vertices.len();
-        summary.faces += part.faces.len();
         let material = Material { texture_mapped: part.texture.is_some(), ..part.material };
         let attributes = ObjectAttributes {
             name: part.name.as_deref().map(attribute_string),
@@ -288,22 +285,31 @@ pub fn build_scene(
             ..ObjectAttributes::default()
         };
         match options.mode {
-            MeshMode::Polyhedron => objects.push(Object {
-                material,
-                transform: part.transform,
-                shape: Shape::Polyhedron(Polyhedron { vertices: part.vertices, faces: part.faces }),
-                attributes,
-            }),
+            MeshMode::Polyhedron => {
+                summary.faces += part.faces.len();
+                objects.push(Object {
+                    material,
+                    transform: part.transform,
+                    shape: Shape::Polyhedron(Polyhedron { vertices: part.vertices, faces: part.faces }),
+                    attributes,
+                })
+            }
             MeshMode::Triangles => {
                 objects.reserve(part.faces.len());
                 for f in &part.faces {
                     let vertices = f.map(|i| to_world.transform_point3(part.vertices[i as usize]));
+                    // A non-uniform transform can flatten a sliver further.
+                    if is_degenerate(vertices[0], vertices[1], vertices[2]) {
+                        summary.dropped_faces += 1;
+                        continue;
+                    }
                     objects.push(Object {
                         material: material.clone(),
                         transform: None,
                         shape: Shape::Triangle { vertices },
                         attributes: attributes.clone(),
                     });
+                    summary.faces += 1;
                 }
             }
         }
@@ -319,6 +325,9 @@ pub fn build_scene(
         lights,
         objects,
     };
+    // The same problem met through several materials is reported once.
+    let mut seen = std::collections::HashSet::new();
+    warnings.0.retain(|w| seen.insert((w.code, w.message.clone())));
     summary.warnings = warnings.len();
     Ok(Import { scene, summary, warnings })
 }

@@ -21,7 +21,8 @@ use std::path::{Path, PathBuf};
 
 /// Imports an OBJ file.
 pub fn import(path: &Path, options: &ImportOptions) -> Result<Import, ImportError> {
-    let bytes = std::fs::read(path).map_err(|source| ImportError::Read { path: path.to_path_buf(), source })?;
+    let bytes =
+        std::fs::read(path).map_err(|source| ImportError::Read { path: path.to_path_buf(), source })?;
     let text = String::from_utf8_lossy(&bytes);
     import_str(path, &text, options)
 }
@@ -72,7 +73,12 @@ fn prescan(text: &str) -> Prescan<'_> {
     Prescan { filtered, skipped_elements: skipped_lines.len(), usemtl }
 }
 
-fn obj_error(path: &Path, line: Option<usize>, message: impl Into<String>, help: Option<&str>) -> ImportError {
+fn obj_error(
+    path: &Path,
+    line: Option<usize>,
+    message: impl Into<String>,
+    help: Option<&str>,
+) -> ImportError {
     ImportError::Obj {
         path: path.to_path_buf(),
         line,
@@ -97,8 +103,12 @@ fn load_parts(
     let scan = prescan(text);
     let source = scan.filtered.as_deref().unwrap_or(text);
     let warnings = RefCell::new(Diagnostics::default());
-    let load_options =
-        tobj::LoadOptions { single_index: false, triangulate: false, ignore_points: true, ignore_lines: true };
+    let load_options = tobj::LoadOptions {
+        single_index: false,
+        triangulate: false,
+        ignore_points: true,
+        ignore_lines: true,
+    };
     let loaded = catch_unwind(AssertUnwindSafe(|| {
         tobj::load_obj_buf(&mut Cursor::new(source.as_bytes()), &load_options, |lib| {
             load_mtl(path, &dir, lib, options, &warnings)
@@ -107,6 +117,39 @@ fn load_parts(
     let mut warnings = warnings.into_inner();
     let (models, materials) = match loaded {
         Ok(Ok((models, materials))) => (models, materials.unwrap_or_default()),
+        Ok(Err(e @ (tobj::LoadError::FaceNormalOutOfBounds | tobj::LoadError::FaceTexCoordOutOfBounds))) => {
+            // The format keeps neither normals nor UVs, so a bad reference to
+            // one must not cost the geometry: read again with positions only.
+            let line = locate(
+                source,
+                if e == tobj::LoadError::FaceNormalOutOfBounds {
+                    Problem::NormalIndex
+                } else {
+                    Problem::TexcoordIndex
+                },
+            );
+            warnings.push(warning(
+                "import::attribute_index",
+                format!(
+                    "{}{}: {e}; normal and texture indices are ignored (the scene format uses neither)",
+                    path.display(),
+                    line.map(|l| format!(":{l}")).unwrap_or_default()
+                ),
+            ));
+            let positions_only = strip_attribute_indices(source);
+            let again = RefCell::new(Diagnostics::default());
+            let retried = catch_unwind(AssertUnwindSafe(|| {
+                tobj::load_obj_buf(&mut Cursor::new(positions_only.as_bytes()), &load_options, |lib| {
+                    load_mtl(path, &dir, lib, options, &again)
+                })
+            }));
+            warnings.extend(again.into_inner());
+            match retried {
+                Ok(Ok((models, materials))) => (models, materials.unwrap_or_default()),
+                Ok(Err(e)) => return Err(tobj_error(path, &positions_only, e)),
+                Err(_) => return Err(obj_error(path, None, "the OBJ reader failed on this file", None)),
+            }
+        }
         Ok(Err(e)) => return Err(tobj_error(path, source, e)),
         Err(panic) => {
             let what = panic
@@ -138,7 +181,10 @@ fn load_parts(
         if !name.is_empty() && !known.contains(name) && reported.insert(*name) {
             warnings.push(warning(
                 "import::unknown_material",
-                format!("{}: `usemtl {name}` names no loaded material; the default material is used", path.display()),
+                format!(
+                    "{}: `usemtl {name}` names no loaded material; the default material is used",
+                    path.display()
+                ),
             ));
         }
     }
@@ -172,7 +218,11 @@ fn load_parts(
             let (material, texture) =
                 material_id.map(|i| mapped[i].clone()).unwrap_or_else(|| (Material::default(), None));
             let name = match material_id {
-                Some(i) if models.iter().any(|m| m.name == model.name && m.mesh.material_id != mesh.material_id) => {
+                Some(i)
+                    if models
+                        .iter()
+                        .any(|m| m.name == model.name && m.mesh.material_id != mesh.material_id) =>
+                {
                     format!("{}/{}", model.name, materials[i].name)
                 }
                 _ => model.name.clone(),
@@ -282,7 +332,10 @@ fn load_mtl(
         Err(e) => {
             warnings.borrow_mut().push(warning(
                 "import::mtl",
-                format!("{}: material library {raw:?} is malformed ({e}); its materials are ignored", obj.display()),
+                format!(
+                    "{}: material library {raw:?} is malformed ({e}); its materials are ignored",
+                    obj.display()
+                ),
             ));
             Ok((Vec::new(), Default::default()))
         }
@@ -295,6 +348,26 @@ fn refused(obj: &Path, what: &str, name: &str, refusal: &Refusal) -> crate::diag
         Refusal::Scheme => "is a URL, not a file",
     };
     warning("import::outside_path", format!("{}: {what} {name:?} {why}; ignored", obj.display()))
+}
+
+/// The text with every face corner cut to its position index (`1/2/3` ->
+/// `1`), line for line.
+fn strip_attribute_indices(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for line in text.split_inclusive('\n') {
+        let trimmed = line.trim_start();
+        if trimmed.starts_with("f ") || trimmed.starts_with("f\t") {
+            out.push('f');
+            for corner in trimmed[1..].split_whitespace() {
+                out.push(' ');
+                out.push_str(corner.split('/').next().unwrap_or(""));
+            }
+            out.push('\n');
+        } else {
+            out.push_str(line);
+        }
+    }
+    out
 }
 
 /// The files named on one `mtllib` line: the whole rest of the line when
@@ -425,7 +498,8 @@ fn map_material(
         Some(3..=9) => out.reflective = true,
         _ => {}
     }
-    let texture = m.diffuse_texture.as_deref().and_then(|name| texture_path(obj, dir, name, options, warnings));
+    let texture =
+        m.diffuse_texture.as_deref().and_then(|name| texture_path(obj, dir, name, options, warnings));
     (super::sanitize_material(out), texture)
 }
 
@@ -457,7 +531,10 @@ fn texture_path(
     if rel.contains('"') {
         warnings.push(warning(
             "import::texture_name",
-            format!("{}: texture path {rel:?} contains a double quote, which the format cannot hold", obj.display()),
+            format!(
+                "{}: texture path {rel:?} contains a double quote, which the format cannot hold",
+                obj.display()
+            ),
         ));
         return None;
     }
@@ -493,7 +570,9 @@ fn tobj_error(path: &Path, text: &str, e: tobj::LoadError) -> ImportError {
         E::FaceTexCoordOutOfBounds => {
             (Problem::TexcoordIndex, "the texture-coordinate index refers to a `vt` that does not exist")
         }
-        E::FaceNormalOutOfBounds => (Problem::NormalIndex, "the normal index refers to a `vn` that does not exist"),
+        E::FaceNormalOutOfBounds => {
+            (Problem::NormalIndex, "the normal index refers to a `vn` that does not exist")
+        }
         E::FaceParseError | E::InvalidPolygon => {
             (Problem::FaceSyntax, "a face is `f v1[/vt1][/vn1] v2... ` with at least one vertex")
         }
@@ -514,15 +593,21 @@ fn locate(text: &str, problem: Problem) -> Option<usize> {
         match keyword {
             "v" | "vt" | "vn" => {
                 match problem {
-                    Problem::NonFinite if keyword == "v" => {
-                        if values.iter().take(3).any(|w| w.parse::<f64>().is_ok_and(|x| !x.is_finite())) {
-                            return Some(number + 1);
-                        }
+                    Problem::NonFinite
+                        if keyword == "v"
+                            && values
+                                .iter()
+                                .take(3)
+                                .any(|w| w.parse::<f64>().is_ok_and(|x| !x.is_finite())) =>
+                    {
+                        return Some(number + 1);
                     }
                     Problem::BadNumber(k) if k == keyword => {
                         let bad = match floats() {
                             Err(_) => true,
-                            Ok(f) if k == "v" => !(f.len() == 3 || f.len() == 6 || (f.len() == 4 && f[3] != 0.0)),
+                            Ok(f) if k == "v" => {
+                                !(f.len() == 3 || f.len() == 6 || (f.len() == 4 && f[3] != 0.0))
+                            }
                             Ok(f) if k == "vn" => f.len() != 3,
                             Ok(f) => f.len() < 2,
                         };

@@ -95,7 +95,9 @@ pub fn relative_to(target: &Path, from_dir: &Path) -> String {
     let t: Vec<Component> = target.components().collect();
     let f: Vec<Component> = from.components().collect();
     let common = t.iter().zip(&f).take_while(|(a, b)| a == b).count();
-    if common == 0 {
+    // Sharing only the root (or drive) is no better than an absolute path.
+    let only_root = t.iter().take(common).all(|c| matches!(c, Component::RootDir | Component::Prefix(_)));
+    if only_root {
         return target.to_string_lossy().replace('\\', "/");
     }
     let mut parts: Vec<String> = Vec::new();

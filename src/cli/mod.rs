@@ -145,6 +145,10 @@ pub struct ConvertArgs {
     /// Export format (default: from the output extension).
     #[arg(long)]
     pub to: Option<ExportFormat>,
+    /// glTF export: segments around a sphere's equator (rings are half as
+    /// many); quadrics are sampled on a grid of this many cells per axis.
+    #[arg(long, default_value_t = 48, value_parser = clap::value_parser!(u32).range(3..=4096))]
+    pub tessellation: u32,
 }
 
 #[derive(Args, Debug)]

@@ -1,0 +1,551 @@
+//! Scene → POV-Ray 3.7 SDL.
+//!
+//! The mapping, and why each piece is what it is, is documented in
+//! `docs/convert.md` ("Export (POV-Ray, glTF)"). In short:
+//!
+//! - **Coordinates.** World coordinates are written unchanged. POV-Ray is
+//!   left-handed, but that only matters where POV-Ray derives a vector itself
+//!   (`look_at`, `angle`, `rotate`); the camera is written with explicit
+//!   `location`, `direction`, `right` (= W·u) and `up` (= H·v), so POV-Ray
+//!   traces exactly the format's rays, oblique eye included (POV-Ray's
+//!   perspective camera shoots `direction + x·right + y·up` through pixel
+//!   centres, without normalising `direction`).
+//! - **Matrices.** The format's matrix acts on column vectors with the
+//!   translation in the last column; POV-Ray's `matrix <12>` is row-vector
+//!   form, i.e. the first three rows of the transpose: the columns of the
+//!   format's matrix, top three entries each.
+//! - **Shading.** The format's Whitted model maps onto `ambient`, `diffuse`,
+//!   `phong`/`phong_size` and `reflection`; POV-Ray scales ambient and
+//!   diffuse of a transmitting surface by `1 - transmit`, which the exporter
+//!   undoes by dividing them by `1 - kt`.
+//! - **Effects.** Depth of field becomes focal blur with the same focal plane
+//!   and lens size; soft shadows become circular, oriented area lights; AA is
+//!   a command-line option ([`command_line`]). Blurred reflection and
+//!   refraction have no POV-Ray equivalent and are left out with a warning.
+
+use crate::export::warning::{Warning, Warnings};
+use crate::scene::{CsgOp, Light, Material, Object, Scene, Shape};
+use glam::{DMat4, DVec3};
+use std::fmt::Write as _;
+
+/// Choices the scene file does not make.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PovOptions {
+    /// `max_trace_level` when the scene has no `max_depth=`; the built-in
+    /// renderer's default recursion bound.
+    pub default_max_depth: u32,
+    /// Light radius for soft shadows when a light has no `radius=`.
+    pub default_light_radius: f64,
+    /// Area-light samples per light when the scene has no `shadow_samples=`.
+    pub default_shadow_samples: u32,
+    /// Focal-blur samples per pixel when the scene has no `lens_samples=`.
+    pub default_lens_samples: u32,
+    /// Prefix for `texture=` file names (POV-Ray resolves relative names
+    /// against its working directory, not the scene file).
+    pub texture_dir: Option<String>,
+}
+
+impl Default for PovOptions {
+    fn default() -> Self {
+        PovOptions {
+            default_max_depth: 5,
+            default_light_radius: 0.1,
+            default_shadow_samples: 16,
+            default_lens_samples: 16,
+            texture_dir: None,
+        }
+    }
+}
+
+/// Why a scene could not be written.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum PovError {
+    #[error("{what} is not a finite number ({value}); POV-Ray cannot read it")]
+    NonFinite { what: &'static str, value: f64 },
+    #[error("the viewport is degenerate (zero VPN, or UP parallel to VPN)")]
+    DegenerateViewport,
+}
+
+/// Transmit values are clamped below 1 because the ambient/diffuse
+/// compensation divides by `1 - transmit`; at this bound the refracted term
+/// is 0.1% low, under half an 8-bit step.
+const MAX_TRANSMIT: f64 = 0.999;
+
+/// A direction for mesh2 `inside_vector`: any ray direction works for a
+/// closed mesh as long as it is not parallel to faces, so an irrational-ish
+/// one avoids the axis-aligned faces that scenes are full of.
+const INSIDE_VECTOR: [f64; 3] = [0.2673, 0.5345, 0.8018];
+
+/// Writes `scene` as POV-Ray 3.7 SDL. The text is deterministic (same scene,
+/// same bytes) and starts with `#version 3.7;`.
+pub fn write_string(scene: &Scene, options: &PovOptions) -> Result<(String, Vec<Warning>), PovError> {
+    let mut w = Writer { out: String::new(), warnings: Warnings::default(), options };
+    w.scene(scene)?;
+    Ok((w.out, w.warnings.into_vec()))
+}
+
+/// POV-Ray command-line options that render `scene` comparably with the
+/// built-in tracer at `width` x `height`: linear output (`File_Gamma=1.0`,
+/// with `assumed_gamma 1` in the file), no alpha, no display, and
+/// anti-aliasing only when the scene asks for it.
+pub fn command_line(scene: &Scene, width: u32, height: u32, antialias: bool) -> Vec<String> {
+    let mut args = vec![
+        format!("+W{width}"),
+        format!("+H{height}"),
+        "-D".to_string(),
+        "-UA".to_string(),
+        "+FN8".to_string(),
+        "File_Gamma=1.0".to_string(),
+        "-GS".to_string(),
+        "-GR".to_string(),
+        "-GD".to_string(),
+    ];
+    if antialias && scene.effects.antialias {
+        // Method 1 (adaptive, non-recursive) with threshold 0 supersamples
+        // every pixel, like the built-in tracer's n x n grid.
+        let n = scene.effects.samples.antialias.unwrap_or(3).clamp(1, 9);
+        args.push("+AM1".to_string());
+        args.push("+A0.0".to_string());
+        args.push(format!("+R{n}"));
+        if scene.effects.antialias_jitter {
+            args.push("+J1.0".to_string());
+        } else {
+            args.push("-J".to_string());
+        }
+    } else {
+        args.push("-A".to_string());
+    }
+    args
+}
+
+struct Writer<'a> {
+    out: String,
+    warnings: Warnings,
+    options: &'a PovOptions,
+}
+
+/// One step of the iterative object walk (deep CSG must not overflow the
+/// stack): open an object, or close a CSG block after its operands.
+enum Step<'s> {
+    Open(&'s Object, usize),
+    Close(&'s Object, usize),
+}
+
+impl Writer<'_> {
+    fn num(&self, what: &'static str, x: f64) -> Result<String, PovError> {
+        number(what, x)
+    }
+
+    fn vec(&self, what: &'static str, v: DVec3) -> Result<String, PovError> {
+        Ok(format!("<{}, {}, {}>", number(what, v.x)?, number(what, v.y)?, number(what, v.z)?))
+    }
+
+    fn line(&mut self, depth: usize, text: &str) {
+        for _ in 0..depth {
+            self.out.push_str("  ");
+        }
+        self.out.push_str(text);
+        self.out.push('\n');
+    }
+
+    fn scene(&mut self, scene: &Scene) -> Result<(), PovError> {
+        self.out.push_str("#version 3.7;\n");
+        self.out.push_str("// Exported by scenetool. Render linear, e.g.:\n");
+        let _ = writeln!(
+            self.out,
+            "//   povray +Iscene.pov +Oscene.png {}",
+            command_line(scene, 640, 480, true).join(" ")
+        );
+        self.out.push('\n');
+        self.global_settings(scene)?;
+        self.camera(scene)?;
+        let bg = self.vec("background", scene.background)?;
+        let _ = writeln!(self.out, "background {{ rgb {bg} }}\n");
+        for light in &scene.lights {
+            self.light(scene, light)?;
+        }
+        if !scene.lights.is_empty() {
+            self.out.push('\n');
+        }
+        for object in &scene.objects {
+            self.object_tree(object)?;
+        }
+        self.effect_warnings(scene);
+        Ok(())
+    }
+
+    fn global_settings(&mut self, scene: &Scene) -> Result<(), PovError> {
+        let effects = &scene.effects;
+        let depth = effects.samples.max_depth.unwrap_or(self.options.default_max_depth);
+        // POV-Ray counts the primary ray as trace level 1, the format's
+        // depth counts secondary rays: depth d means d + 1 levels.
+        let levels = depth.saturating_add(1).clamp(1, 256);
+        let ambient = self.vec("ambient", scene.ambient)?;
+        let bailout = self.num("adaptive threshold", effects.adaptive_threshold.max(0.0))?;
+        self.out.push_str("global_settings {\n");
+        self.out.push_str("  assumed_gamma 1.0\n");
+        let _ = writeln!(self.out, "  ambient_light rgb {ambient}");
+        let _ = writeln!(self.out, "  max_trace_level {levels}");
+        let _ = writeln!(self.out, "  adc_bailout {bailout}");
+        self.out.push_str("}\n\n");
+        Ok(())
+    }
+
+    fn camera(&mut self, scene: &Scene) -> Result<(), PovError> {
+        let vp = &scene.viewport;
+        let basis = vp.basis().ok_or(PovError::DegenerateViewport)?;
+        let eye = vp.eye_world().ok_or(PovError::DegenerateViewport)?;
+        let direction = vp.origin - eye;
+        let right = basis.u * vp.width;
+        let up = basis.v * vp.height;
+        self.out.push_str("camera {\n  perspective\n");
+        let _ = writeln!(self.out, "  location {}", self.vec("eye", eye)?);
+        let _ = writeln!(self.out, "  direction {}", self.vec("camera direction", direction)?);
+        let _ = writeln!(self.out, "  right {}", self.vec("camera right", right)?);
+        let _ = writeln!(self.out, "  up {}", self.vec("camera up", up)?);
+        let effects = &scene.effects;
+        if effects.depth_of_field && effects.aperture > 0.0 && effects.focal_length > 0.0 {
+            // POV-Ray's focal surface is the plane through `focal_point`
+            // spanned by right and up (tracepixel.cpp scales the unnormalised
+            // pixel direction by one factor), i.e. parallel to the view plane
+            // as the format requires, even for an oblique eye. The point on
+            // the central ray at the format's focus plane n = -focus_distance:
+            let ez = vp.eye_vcs.z;
+            let s = (ez + effects.focus_distance) / ez;
+            let focal_point = eye + direction * s;
+            // POV-Ray samples the lens on a disc of radius aperture/4
+            // (radius aperture/2 times grid points within radius 0.5).
+            let diameter = effects.focal_length / effects.aperture;
+            let samples = effects.samples.lens.unwrap_or(self.options.default_lens_samples).max(2);
+            let _ = writeln!(self.out, "  aperture {}", self.num("aperture", 2.0 * diameter)?);
+            let _ = writeln!(self.out, "  focal_point {}", self.vec("focal point", focal_point)?);
+            let _ = writeln!(self.out, "  blur_samples {samples}");
+            // Variance 0 disables POV-Ray's early exit, so every pixel gets
+            // all samples and noise is comparable with the built-in tracer.
+            self.out.push_str("  confidence 0.999\n  variance 0\n");
+            if vp.eye_vcs.x != 0.0 || vp.eye_vcs.y != 0.0 {
+                self.warnings.push(
+                    "pov::oblique-lens",
+                    "depth of field with an off-centre eye: POV-Ray's lens disc is perpendicular to the central ray, not parallel to the view plane",
+                );
+            }
+        }
+        self.out.push_str("}\n\n");
+        Ok(())
+    }
+
+    fn light(&mut self, scene: &Scene, light: &Light) -> Result<(), PovError> {
+        let position = self.vec("light position", light.position)?;
+        let color = self.vec("light intensity", light.intensity)?;
+        let effects = &scene.effects;
+        if effects.soft_shadows {
+            let radius = light.radius.unwrap_or(self.options.default_light_radius);
+            let samples = effects.samples.shadow.unwrap_or(self.options.default_shadow_samples).max(1);
+            // POV-Ray's grid is n x n; `circular` bends it into a disc and
+            // `orient` turns the disc to face each lit point, which makes it
+            // the silhouette of a spherical light of that radius.
+            let n = ((samples as f64).sqrt().ceil() as u32).max(2);
+            let d = self.num("light radius", 2.0 * radius)?;
+            let jitter = if effects.soft_shadows_jitter { " jitter" } else { "" };
+            let _ = writeln!(
+                self.out,
+                "light_source {{ {position} color rgb {color}\n  area_light <{d}, 0, 0>, <0, 0, {d}>, {n}, {n} circular orient{jitter}\n}}"
+            );
+        } else {
+            let _ = writeln!(self.out, "light_source {{ {position} color rgb {color} }}");
+        }
+        Ok(())
+    }
+
+    fn effect_warnings(&mut self, scene: &Scene) {
+        let effects = &scene.effects;
+        if effects.blurred_reflection {
+            self.warnings.push(
+                "pov::blurred-reflection",
+                "blurred reflections have no POV-Ray 3.7 equivalent; exported as sharp reflections",
+            );
+        }
+        if effects.blurred_refraction {
+            self.warnings.push(
+                "pov::blurred-refraction",
+                "blurred refractions have no POV-Ray 3.7 equivalent; exported as sharp refractions",
+            );
+        }
+        if effects.antialias {
+            self.warnings.push(
+                "pov::antialias",
+                "anti-aliasing is a POV-Ray command-line setting (+A +R); see the options in the file's header",
+            );
+        }
+    }
+
+    fn object_tree(&mut self, root: &Object) -> Result<(), PovError> {
+        let mut stack = vec![Step::Open(root, 0)];
+        while let Some(step) = stack.pop() {
+            match step {
+                Step::Open(object, depth) => {
+                    if let Shape::Csg(csg) = &object.shape {
+                        let keyword = match csg.op {
+                            // `merge` rather than `union`: the union of two
+                            // solids has no surfaces inside it, which shows
+                            // through transparent operands.
+                            CsgOp::Union => "merge",
+                            CsgOp::Intersection => "intersection",
+                            CsgOp::Difference => "difference",
+                        };
+                        self.comment(object, depth);
+                        self.line(depth, &format!("{keyword} {{"));
+                        stack.push(Step::Close(object, depth));
+                        stack.push(Step::Open(&csg.right, depth + 1));
+                        stack.push(Step::Open(&csg.left, depth + 1));
+                    } else {
+                        self.primitive(object, depth)?;
+                    }
+                }
+                Step::Close(object, depth) => {
+                    if let Some(m) = object.transform {
+                        let text = self.matrix(&m)?;
+                        self.line(depth + 1, &text);
+                    }
+                    self.line(depth, "}");
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn comment(&mut self, object: &Object, depth: usize) {
+        if let Some(name) = &object.attributes.name {
+            let clean: String = name.chars().filter(|c| !c.is_control()).collect();
+            self.line(depth, &format!("// {clean}"));
+        }
+    }
+
+    fn primitive(&mut self, object: &Object, depth: usize) -> Result<(), PovError> {
+        self.comment(object, depth);
+        let inner = depth + 1;
+        match &object.shape {
+            Shape::Sphere { center, radius } => {
+                let text = format!(
+                    "sphere {{ {}, {}",
+                    self.vec("sphere centre", *center)?,
+                    self.num("radius", *radius)?
+                );
+                self.line(depth, &text);
+            }
+            Shape::Cuboid { min, size } => {
+                let text = format!(
+                    "box {{ {}, {}",
+                    self.vec("cuboid corner", *min)?,
+                    self.vec("cuboid corner", *min + *size)?
+                );
+                self.line(depth, &text);
+            }
+            Shape::RectXz { x_min, x_max, z_min, z_max, y } => {
+                // A polygon is exactly the two-sided, zero-thickness
+                // rectangle; a thin box would add edges that catch light.
+                let corners = [
+                    DVec3::new(*x_min, *y, *z_min),
+                    DVec3::new(*x_max, *y, *z_min),
+                    DVec3::new(*x_max, *y, *z_max),
+                    DVec3::new(*x_min, *y, *z_max),
+                    DVec3::new(*x_min, *y, *z_min),
+                ];
+                let mut text = String::from("polygon { 5");
+                for c in corners {
+                    text.push_str(", ");
+                    text.push_str(&self.vec("rectangle", c)?);
+                }
+                self.line(depth, &text);
+            }
+            Shape::Triangle { vertices } => {
+                let text = format!(
+                    "triangle {{ {}, {}, {}",
+                    self.vec("triangle vertex", vertices[0])?,
+                    self.vec("triangle vertex", vertices[1])?,
+                    self.vec("triangle vertex", vertices[2])?
+                );
+                self.line(depth, &text);
+            }
+            Shape::Plane { point, normal } => {
+                // POV-Ray's plane is n·p = d with n normalised; its inside,
+                // like the format's interior, is opposite the normal.
+                let n = normal.try_normalize().unwrap_or(DVec3::Y);
+                let d = n.dot(*point);
+                let text =
+                    format!("plane {{ {}, {}", self.vec("plane normal", n)?, self.num("plane distance", d)?);
+                self.line(depth, &text);
+            }
+            Shape::Quadric { coefficients: c } => {
+                // Same order as the format: <A,B,C> squares, <D,E,F> the
+                // xy, xz, yz terms, <G,H,I> linear, J constant.
+                let text = format!(
+                    "quadric {{ {}, {}, {}, {}",
+                    self.vec("quadric", DVec3::new(c[0], c[1], c[2]))?,
+                    self.vec("quadric", DVec3::new(c[3], c[4], c[5]))?,
+                    self.vec("quadric", DVec3::new(c[6], c[7], c[8]))?,
+                    self.num("quadric", c[9])?
+                );
+                self.line(depth, &text);
+            }
+            Shape::Polyhedron(mesh) => {
+                if mesh.faces.is_empty() || mesh.vertices.is_empty() {
+                    self.warnings.push(
+                        "pov::empty-mesh",
+                        "a polyhedron without faces was left out (POV-Ray rejects an empty mesh2)",
+                    );
+                    // Keep CSG operand positions valid with an object that
+                    // has no surface and no inside.
+                    self.line(
+                        depth,
+                        "sphere { <0, 0, 0>, 1 scale 0.000001 no_image no_shadow no_reflection }",
+                    );
+                    return Ok(());
+                }
+                self.line(depth, "mesh2 {");
+                let _ =
+                    writeln!(self.out, "{}vertex_vectors {{ {},", "  ".repeat(inner), mesh.vertices.len());
+                let mut row = String::new();
+                for (i, v) in mesh.vertices.iter().enumerate() {
+                    if i > 0 {
+                        row.push_str(", ");
+                    }
+                    row.push_str(&self.vec("polyhedron vertex", *v)?);
+                    if row.len() > 100 {
+                        self.line(inner + 1, &row);
+                        row.clear();
+                    }
+                }
+                if !row.is_empty() {
+                    self.line(inner + 1, &row);
+                }
+                self.line(inner, "}");
+                let _ = writeln!(self.out, "{}face_indices {{ {},", "  ".repeat(inner), mesh.faces.len());
+                let mut row = String::new();
+                for (i, f) in mesh.faces.iter().enumerate() {
+                    if i > 0 {
+                        row.push_str(", ");
+                    }
+                    let _ = write!(row, "<{}, {}, {}>", f[0], f[1], f[2]);
+                    if row.len() > 100 {
+                        self.line(inner + 1, &row);
+                        row.clear();
+                    }
+                }
+                if !row.is_empty() {
+                    self.line(inner + 1, &row);
+                }
+                self.line(inner, "}");
+                let iv = DVec3::from_array(INSIDE_VECTOR);
+                let text = format!("inside_vector {}", self.vec("inside vector", iv)?);
+                self.line(inner, &text);
+            }
+            Shape::Csg(_) => unreachable!("CSG nodes are opened by object_tree"),
+        }
+        self.material(object, inner)?;
+        if let Some(m) = object.transform {
+            let text = self.matrix(&m)?;
+            self.line(inner, &text);
+        }
+        self.line(depth, "}");
+        Ok(())
+    }
+
+    fn matrix(&self, m: &DMat4) -> Result<String, PovError> {
+        // Row-vector form: POV-Ray's rows are the format's columns.
+        let mut text = String::from("matrix <");
+        for (i, col) in [m.x_axis, m.y_axis, m.z_axis, m.w_axis].iter().enumerate() {
+            for (j, value) in [col.x, col.y, col.z].iter().enumerate() {
+                if i + j > 0 {
+                    text.push_str(", ");
+                }
+                text.push_str(&self.num("matrix", *value)?);
+            }
+        }
+        text.push('>');
+        Ok(text)
+    }
+
+    fn material(&mut self, object: &Object, depth: usize) -> Result<(), PovError> {
+        let m: &Material = &object.material;
+        let transmit = if m.transparent { m.kt.clamp(0.0, MAX_TRANSMIT) } else { 0.0 };
+        if m.transparent && m.kt > MAX_TRANSMIT {
+            self.warnings.push(
+                "pov::transmit",
+                format!("kt above {MAX_TRANSMIT} is written as transmit {MAX_TRANSMIT} (POV-Ray hides ambient and diffuse at transmit 1)"),
+            );
+        }
+        // POV-Ray multiplies ambient and diffuse (not phong, not reflection)
+        // by 1 - transmit; dividing here restores the format's ka and kd.
+        let compensate = 1.0 / (1.0 - transmit);
+        let c = m.color;
+        let pigment = if transmit > 0.0 {
+            format!(
+                "pigment {{ rgbt <{}, {}, {}, {}> }}",
+                self.num("colour", c.x)?,
+                self.num("colour", c.y)?,
+                self.num("colour", c.z)?,
+                self.num("kt", transmit)?
+            )
+        } else {
+            format!("pigment {{ rgb {} }}", self.vec("colour", c)?)
+        };
+        if m.texture_mapped || object.attributes.texture.is_some() {
+            self.warnings.push(
+                "pov::texture",
+                "texture maps are exported as the object's plain colour (the format's texture mapping is not mapped to POV-Ray yet)",
+            );
+        }
+        if m.bump_mapped {
+            self.warnings
+                .push("pov::bump", "bump maps are not exported to POV-Ray yet; the surface is smooth");
+        }
+        let mut finish = format!(
+            "finish {{ ambient {} diffuse {} phong {} phong_size {} specular 0",
+            self.num("ka", m.ka * compensate)?,
+            self.num("kd", m.kd * compensate)?,
+            self.num("ks", m.ks)?,
+            self.num("specular exponent", m.specular_exponent)?
+        );
+        if m.reflective {
+            let _ = write!(finish, " reflection {{ {} }}", self.num("ks", m.ks)?);
+        }
+        finish.push_str(" }");
+        self.line(depth, &format!("texture {{ {pigment} {finish} }}"));
+        if m.transparent {
+            let text = format!("interior {{ ior {} }}", self.num("refractive index", m.refractive_index)?);
+            self.line(depth, &text);
+        }
+        Ok(())
+    }
+}
+
+/// A number as POV-Ray reads it: the shortest text that reads back to the
+/// same `f64`, exponent form outside [1e-6, 1e15) so that huge or tiny
+/// values stay short, `-0` written as `0`.
+fn number(what: &'static str, x: f64) -> Result<String, PovError> {
+    if !x.is_finite() {
+        return Err(PovError::NonFinite { what, value: x });
+    }
+    if x == 0.0 {
+        return Ok("0".to_string());
+    }
+    let a = x.abs();
+    Ok(if (1e-6..1e15).contains(&a) { format!("{x}") } else { format!("{x:e}") })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_round_trip_and_never_print_nan() {
+        for x in [0.1, -2.5, 1e-9, 3e20, 123456.0, -0.0] {
+            let text = number("x", x).unwrap();
+            assert_eq!(text.parse::<f64>().unwrap(), if x == 0.0 { 0.0 } else { x }, "{text}");
+            assert!(!text.contains("NaN") && !text.contains("inf"));
+        }
+        assert!(number("x", f64::NAN).is_err());
+        assert!(number("x", f64::INFINITY).is_err());
+    }
+}

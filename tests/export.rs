@@ -1,0 +1,302 @@
+//! Export tests: POV-Ray SDL parses and renders in POV-Ray with the predicted
+//! pixels, glTF passes the Khronos validator, and every export is
+//! deterministic.
+
+mod common;
+
+use common::*;
+use glam::{DMat4, DVec3};
+use scenetool::export::pov::{self, PovOptions};
+use scenetool::scene::{Csg, CsgOp, Light, Material, Object, Scene, Shape};
+
+fn sdl(scene: &Scene) -> String {
+    pov::write_string(scene, &PovOptions::default()).expect("export").0
+}
+
+fn pixel(img: &image::RgbImage, x: u32, y: u32) -> [u8; 3] {
+    img.get_pixel(x, y).0
+}
+
+fn mean_abs_diff(a: &image::RgbImage, b: &image::RgbImage) -> f64 {
+    assert_eq!(a.dimensions(), b.dimensions());
+    let sum: f64 = a.as_raw().iter().zip(b.as_raw()).map(|(x, y)| (*x as f64 - *y as f64).abs()).sum();
+    sum / a.as_raw().len() as f64
+}
+
+/// Linear output: a flat, ambient-and-diffuse-lit plane must come out at
+/// round(255 * (ka C Ia + kd C Il N.L)), not at its sRGB encoding.
+#[test]
+fn pov_flat_diffuse_plane_has_predicted_8bit_value() {
+    let dir = tempfile::tempdir().unwrap();
+    let color = DVec3::new(1.0, 0.5, 0.2);
+    let material = Material { ka: 0.3, kd: 0.4, ks: 0.0, color, ..Material::default() };
+    let mut scene =
+        scene(vec![Object::new(material.clone(), Shape::Plane { point: DVec3::ZERO, normal: DVec3::Z })]);
+    scene.viewport.origin = DVec3::new(0.0, 0.0, 1.0);
+    scene.ambient = DVec3::splat(0.5);
+    // A light far away on the normal: N.L = 1 to 1e-9 over the whole view.
+    scene.lights =
+        vec![Light { intensity: DVec3::splat(0.9), position: DVec3::new(0.0, 0.0, 1e5), radius: None }];
+    let img = render_pov(dir.path(), "flat", &sdl(&scene), &scene, 32, 24);
+    let predicted = (material.ka * color * scene.ambient + material.kd * color * 0.9) * 255.0;
+    for (x, y) in [(0, 0), (16, 12), (31, 23)] {
+        let got = pixel(&img, x, y);
+        for c in 0..3 {
+            assert!(
+                (got[c] as f64 - predicted[c].round()).abs() <= 1.0,
+                "pixel ({x},{y}) channel {c}: POV-Ray gave {}, predicted {:.2}",
+                got[c],
+                predicted[c]
+            );
+        }
+    }
+}
+
+/// The camera is not mirrored: a sphere at negative x shows on the left, one
+/// at positive y at the top (POV-Ray is left-handed; explicit vectors avoid
+/// any flip).
+#[test]
+fn pov_camera_keeps_handedness() {
+    let dir = tempfile::tempdir().unwrap();
+    let red = matte(DVec3::new(1.0, 0.0, 0.0));
+    let green = matte(DVec3::new(0.0, 1.0, 0.0));
+    let scene = scene(vec![
+        sphere(DVec3::new(-1.2, 0.0, 0.0), 0.4, red),
+        sphere(DVec3::new(0.0, 1.0, 0.0), 0.4, green),
+    ]);
+    let img = render_pov(dir.path(), "hand", &sdl(&scene), &scene, 64, 48);
+    // x = -1.2 of a 4-wide window is at 0.2 of the width; y = 1 of 3 high
+    // is 1/6 from the top.
+    let left = pixel(&img, (0.2 * 64.0) as u32, 24);
+    let top = pixel(&img, 32, (48.0 / 6.0) as u32);
+    assert!(left[0] > 60 && left[1] < 10, "left pixel {left:?}");
+    assert!(top[1] > 60 && top[0] < 10, "top pixel {top:?}");
+}
+
+/// An off-centre eye gives an oblique frustum: the window still maps onto
+/// the image, so a sphere at the window centre stays at the image centre.
+#[test]
+fn pov_oblique_eye_keeps_window() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut scene = scene(vec![sphere(DVec3::ZERO, 0.3, matte(DVec3::ONE))]);
+    scene.viewport.eye_vcs = DVec3::new(1.5, -1.0, 5.0);
+    let img = render_pov(dir.path(), "oblique", &sdl(&scene), &scene, 64, 48);
+    let centre = pixel(&img, 32, 24);
+    let bg = pixel(&img, 2, 2);
+    assert!(centre[0] > 50, "centre {centre:?} should be the sphere");
+    assert!(bg[2] > bg[0], "corner {bg:?} should be background");
+}
+
+/// A transformed cuboid renders as the same box with the matrix applied to
+/// its corners (a polyhedron), which fails for a transposed matrix.
+#[test]
+fn pov_matrix_matches_pretransformed_geometry() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = skew_matrix();
+    let material = matte(DVec3::new(0.9, 0.6, 0.3));
+    let (min, max) = (DVec3::splat(-0.6), DVec3::splat(0.6));
+    let mut cuboid = Object::new(material.clone(), Shape::Cuboid { min, size: max - min });
+    cuboid.transform = Some(m);
+    let mut mesh = box_mesh(min, max);
+    for v in &mut mesh.vertices {
+        *v = m.transform_point3(*v);
+    }
+    let a = scene(vec![cuboid]);
+    let b = scene(vec![Object::new(material, Shape::Polyhedron(mesh))]);
+    let img_a = render_pov(dir.path(), "matrix_a", &sdl(&a), &a, 64, 48);
+    let img_b = render_pov(dir.path(), "matrix_b", &sdl(&b), &b, 64, 48);
+    let diff = mean_abs_diff(&img_a, &img_b);
+    assert!(diff < 1.0, "mean difference {diff}");
+    // And the object is actually in view.
+    let bg = scene(vec![]);
+    let img_bg = render_pov(dir.path(), "matrix_bg", &sdl(&bg), &bg, 64, 48);
+    assert!(mean_abs_diff(&img_a, &img_bg) > 5.0);
+}
+
+/// The quadric of a sphere seen through an affine map M is
+/// Q' = M^-T Q M^-1; written in the format's coefficient order it must
+/// render like the transformed sphere.
+#[test]
+fn pov_quadric_coefficient_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = skew_matrix();
+    let material = matte(DVec3::new(0.3, 0.8, 0.9));
+    let inv = m.inverse();
+    let q = DMat4::from_diagonal(glam::DVec4::new(1.0, 1.0, 1.0, -0.49));
+    let qp = inv.transpose() * q * inv;
+    let e = |r: usize, c: usize| qp.col(c)[r];
+    let coefficients = [
+        e(0, 0),
+        e(1, 1),
+        e(2, 2),
+        2.0 * e(0, 1),
+        2.0 * e(0, 2),
+        2.0 * e(1, 2),
+        2.0 * e(0, 3),
+        2.0 * e(1, 3),
+        2.0 * e(2, 3),
+        e(3, 3),
+    ];
+    let quadric = scene(vec![Object::new(material.clone(), Shape::Quadric { coefficients })]);
+    let mut s = sphere(DVec3::ZERO, 0.7, material);
+    s.transform = Some(m);
+    let sphere_scene = scene(vec![s]);
+    let img_q = render_pov(dir.path(), "quadric", &sdl(&quadric), &quadric, 64, 48);
+    let img_s = render_pov(dir.path(), "quadric_ref", &sdl(&sphere_scene), &sphere_scene, 64, 48);
+    let diff = mean_abs_diff(&img_q, &img_s);
+    assert!(diff < 1.0, "mean difference {diff}");
+}
+
+/// A difference shows the subtracted operand's material on the cavity.
+#[test]
+fn pov_csg_difference_uses_operand_material() {
+    let dir = tempfile::tempdir().unwrap();
+    let red = matte(DVec3::new(1.0, 0.0, 0.0));
+    let green = matte(DVec3::new(0.0, 1.0, 0.0));
+    let cube = Object::new(red.clone(), Shape::Cuboid { min: DVec3::splat(-1.0), size: DVec3::splat(2.0) });
+    let hole = sphere(DVec3::new(0.0, 0.0, 1.0), 0.8, green);
+    let inner = Object::new(
+        red.clone(),
+        Shape::Csg(Box::new(Csg { op: CsgOp::Difference, left: cube, right: hole })),
+    );
+    // Nested: union with a small sphere off to the side.
+    let side = sphere(DVec3::new(1.6, 0.0, 0.0), 0.3, red.clone());
+    let top = Object::new(red, Shape::Csg(Box::new(Csg { op: CsgOp::Union, left: inner, right: side })));
+    let scene = scene(vec![top]);
+    let text = sdl(&scene);
+    assert!(text.contains("merge {") && text.contains("difference {"));
+    let img = render_pov(dir.path(), "csg", &text, &scene, 64, 48);
+    let centre = pixel(&img, 32, 24);
+    assert!(centre[1] > 20 && centre[0] < 5, "cavity pixel {centre:?}");
+    let rim = pixel(&img, 32, 4);
+    assert!(rim[0] > 20 && rim[1] < 5, "box face pixel {rim:?}");
+}
+
+/// Every primitive and effect in one scene parses and renders in POV-Ray,
+/// and the text is the same twice.
+#[test]
+fn pov_everything_renders_and_is_deterministic() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = kitchen_sink();
+    let (text, warnings) = pov::write_string(&scene, &PovOptions::default()).unwrap();
+    assert!(text.starts_with("#version 3.7;"));
+    assert_eq!(text, pov::write_string(&scene, &PovOptions::default()).unwrap().0);
+    assert!(warnings.iter().any(|w| w.code == "pov::blurred-reflection"));
+    assert!(!text.contains("NaN") && !text.contains("inf"));
+    render_pov(dir.path(), "sink", &text, &scene, 32, 24);
+}
+
+#[test]
+fn pov_refuses_non_finite_numbers() {
+    let scene = scene(vec![sphere(DVec3::new(f64::NAN, 0.0, 0.0), 1.0, matte(DVec3::ONE))]);
+    assert!(pov::write_string(&scene, &PovOptions::default()).is_err());
+}
+
+mod gltf_export {
+    use super::*;
+    use scenetool::export::gltf::{self, GltfOptions};
+    use std::path::Path;
+    use std::process::Command;
+
+    /// Runs the Khronos validator through tests/node/validate.js; returns the
+    /// issues object.
+    fn validate(file: &Path) -> serde_json::Value {
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/node/validate.js");
+        let modules = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/node/node_modules/gltf-validator");
+        assert!(
+            modules.exists(),
+            "the glTF validator is not installed: run scripts/setup.d/gltf-validator.sh"
+        );
+        let out = Command::new("node").arg(&script).arg(file).output().expect("node is not installed");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let issues: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|_| {
+            panic!("validator output: {stdout}\n{}", String::from_utf8_lossy(&out.stderr))
+        });
+        issues
+    }
+
+    fn write_both(dir: &Path, name: &str, scene: &Scene) -> (std::path::PathBuf, std::path::PathBuf) {
+        let export =
+            gltf::export(scene, &GltfOptions { tessellation: 16, ..GltfOptions::default() }).unwrap();
+        let gltf_path = dir.join(format!("{name}.gltf"));
+        let bin = format!("{name}.bin");
+        std::fs::write(&gltf_path, export.to_gltf_json(&bin).unwrap()).unwrap();
+        std::fs::write(dir.join(&bin), &export.buffer).unwrap();
+        let glb_path = dir.join(format!("{name}.glb"));
+        std::fs::write(&glb_path, export.to_glb().unwrap()).unwrap();
+        (gltf_path, glb_path)
+    }
+
+    fn scenes() -> Vec<(&'static str, Scene)> {
+        let mut oblique = scene(vec![sphere(DVec3::ZERO, 1.0, matte(DVec3::ONE))]);
+        oblique.viewport.eye_vcs = DVec3::new(1.0, 0.5, 4.0);
+        let mut hyperboloid = scene(vec![Object::new(
+            matte(DVec3::ONE),
+            Shape::Quadric { coefficients: [1.0, -1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -0.25] },
+        )]);
+        hyperboloid.lights.clear();
+        vec![
+            ("sink", kitchen_sink()),
+            ("oblique", oblique),
+            ("hyperboloid", hyperboloid),
+            ("empty", scene(vec![])),
+        ]
+    }
+
+    #[test]
+    fn gltf_and_glb_pass_the_validator_without_errors_or_warnings() {
+        let dir = tempfile::tempdir().unwrap();
+        for (name, scene) in scenes() {
+            let (gltf_path, glb_path) = write_both(dir.path(), name, &scene);
+            for path in [gltf_path, glb_path] {
+                let issues = validate(&path);
+                assert_eq!(issues["numErrors"], 0, "{name}: {issues}");
+                assert_eq!(issues["numWarnings"], 0, "{name}: {issues}");
+            }
+        }
+    }
+
+    #[test]
+    fn gltf_export_is_deterministic() {
+        for (name, scene) in scenes() {
+            let options = GltfOptions::default();
+            let a = gltf::export(&scene, &options).unwrap();
+            let b = gltf::export(&scene, &options).unwrap();
+            assert_eq!(a.to_glb().unwrap(), b.to_glb().unwrap(), "{name}");
+            assert_eq!(a.to_gltf_json("x.bin").unwrap(), b.to_gltf_json("x.bin").unwrap(), "{name}");
+        }
+    }
+
+    /// Reading the .glb back with the gltf crate gives the exported
+    /// geometry: a polyhedron's faces and bounds exactly, a sphere's
+    /// vertices on the sphere.
+    #[test]
+    fn glb_reimports_with_the_same_geometry() {
+        let mesh = box_mesh(DVec3::new(-1.0, -2.0, -3.0), DVec3::new(1.0, 2.0, 3.0));
+        let mut moved = sphere(DVec3::new(0.5, 0.0, 0.0), 0.5, matte(DVec3::ONE));
+        moved.transform = Some(DMat4::from_translation(DVec3::new(0.0, 3.0, 0.0)));
+        let scene = scene(vec![Object::new(matte(DVec3::ONE), Shape::Polyhedron(mesh.clone())), moved]);
+        let export = gltf::export(&scene, &GltfOptions::default()).unwrap();
+        let glb = export.to_glb().unwrap();
+        let (doc, buffers, _) = ::gltf::import_slice(&glb).unwrap();
+        let meshes: Vec<_> = doc.meshes().collect();
+        assert_eq!(meshes.len(), 2);
+        let prim = meshes[0].primitives().next().unwrap();
+        let reader = prim.reader(|b| Some(&buffers[b.index()]));
+        let positions: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+        let indices: Vec<u32> = reader.read_indices().unwrap().into_u32().collect();
+        assert_eq!(indices.len(), mesh.faces.len() * 3);
+        for (f, face) in mesh.faces.iter().enumerate() {
+            for k in 0..3 {
+                let got = DVec3::from(positions[indices[3 * f + k] as usize].map(f64::from));
+                assert!((got - mesh.vertices[face[k] as usize]).length() < 1e-6);
+            }
+        }
+        let prim = meshes[1].primitives().next().unwrap();
+        let reader = prim.reader(|b| Some(&buffers[b.index()]));
+        for p in reader.read_positions().unwrap() {
+            let p = DVec3::from(p.map(f64::from));
+            assert!(((p - DVec3::new(0.5, 3.0, 0.0)).length() - 0.5).abs() < 1e-5);
+        }
+    }
+}

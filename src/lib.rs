@@ -19,6 +19,7 @@
 #![deny(clippy::exit)]
 #![warn(clippy::print_stdout, clippy::print_stderr)]
 
+pub mod crosscheck;
 pub mod diag;
 pub mod export;
 pub mod import;

@@ -38,12 +38,27 @@ fn lint_human_output_names_file_line_and_column() {
 
 #[test]
 fn lint_json_has_every_field() {
-    let out = scenetool().args(["lint", "--format", "json"]).arg(fixture("invalid/face_index.scene")).assert().code(1);
+    let out = scenetool()
+        .args(["lint", "--format", "json"])
+        .arg(fixture("invalid/face_index.scene"))
+        .assert()
+        .code(1);
     let line = String::from_utf8(out.get_output().stdout.clone()).unwrap();
     let report: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
     assert!(report["file"].as_str().unwrap().ends_with("face_index.scene"));
     let first = &report["diagnostics"][0];
-    for key in ["severity", "code", "message", "help", "line", "column", "end_line", "end_column", "offset", "length"] {
+    for key in [
+        "severity",
+        "code",
+        "message",
+        "help",
+        "line",
+        "column",
+        "end_line",
+        "end_column",
+        "offset",
+        "length",
+    ] {
         assert!(first.get(key).is_some(), "missing {key} in {first}");
     }
     assert_eq!(first["code"], "scene::face_index");

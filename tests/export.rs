@@ -183,6 +183,7 @@ fn pov_everything_renders_and_is_deterministic() {
     assert_eq!(text, pov::write_string(&scene, &PovOptions::default()).unwrap().0);
     assert!(warnings.iter().any(|w| w.code == "pov::blurred-reflection"));
     assert!(!text.contains("NaN") && !text.contains("inf"));
+    write_texture(&dir.path().join("tex.png"));
     render_pov(dir.path(), "sink", &text, &scene, 32, 24);
 }
 
@@ -298,5 +299,71 @@ mod gltf_export {
             let p = DVec3::from(p.map(f64::from));
             assert!(((p - DVec3::new(0.5, 3.0, 0.0)).length() - 0.5).abs() < 1e-5);
         }
+    }
+}
+
+/// The procedural checker: 8 x 8 squares per repeat, even squares C, odd
+/// 0.25 C, on a rectangle's (u, v); and an image texture with v bottom to
+/// top and linear texels.
+#[test]
+fn pov_textures_follow_the_format_mapping() {
+    let dir = tempfile::tempdir().unwrap();
+    // Unlit (ambient only) so pixels are exactly ka Ia C.
+    let material = Material {
+        ka: 1.0,
+        kd: 0.0,
+        ks: 0.0,
+        texture_mapped: true,
+        color: DVec3::splat(0.8),
+        ..Material::default()
+    };
+    // The rectangle fills the window seen from above: u along x, v along z.
+    let rect = Object::new(
+        material.clone(),
+        Shape::RectXz { x_min: -2.0, x_max: 2.0, z_min: -2.0, z_max: 2.0, y: 0.0 },
+    );
+    let mut s = scene(vec![rect]);
+    s.ambient = DVec3::ONE;
+    s.lights.clear();
+    s.viewport = scenetool::scene::Viewport {
+        height: 4.0,
+        width: 4.0,
+        up: DVec3::NEG_Z,
+        vpn: DVec3::Y,
+        eye_vcs: DVec3::new(0.0, 0.0, 3.0),
+        origin: DVec3::new(0.0, 0.5, 0.0),
+    };
+    // The window at y = 0.5 seen from y = 3 covers 4 * 3/2.5 = 4.8 units at
+    // y = 0; pixel x maps to world x, pixel row to world z (UP is -z).
+    let (w, h) = (96, 96);
+    let img = render_pov(dir.path(), "checker", &sdl(&s), &s, w, h);
+    let world_to_pixel = |x: f64, z: f64| {
+        let px = ((x / 4.8 + 0.5) * w as f64) as u32;
+        let py = ((z / 4.8 + 0.5) * h as f64) as u32;
+        pixel(&img, px, py)
+    };
+    // u = (x + 2) / 4: square i spans x in [-2 + i/2, -1.5 + i/2].
+    let even = world_to_pixel(-1.75, -1.75);
+    let odd = world_to_pixel(-1.25, -1.75);
+    assert!((even[0] as f64 - 204.0).abs() <= 1.0, "even square {even:?}");
+    assert!((odd[0] as f64 - 51.0).abs() <= 1.0, "odd square {odd:?}");
+
+    write_texture(&dir.path().join("tex.png"));
+    s.objects[0].attributes.texture = Some("tex.png".to_string());
+    s.objects[0].material.color = DVec3::ONE;
+    let img = render_pov(dir.path(), "image", &sdl(&s), &s, w, h);
+    let world_to_pixel = |x: f64, z: f64| {
+        let px = ((x / 4.8 + 0.5) * w as f64) as u32;
+        let py = ((z / 4.8 + 0.5) * h as f64) as u32;
+        pixel(&img, px, py)
+    };
+    // Texel centres: u = 0.25 / 0.75 at x = -1 / 1; v = 0.75 (top row of
+    // the image) at z = 1.
+    let near = |got: [u8; 3], want: [u8; 3]| (0..3).all(|c| (got[c] as i32 - want[c] as i32).abs() <= 2);
+    for (x, z, want) in
+        [(-1.0, 1.0, [255, 0, 0]), (1.0, 1.0, [0, 255, 0]), (-1.0, -1.0, [0, 0, 255]), (1.0, -1.0, [255; 3])]
+    {
+        let got = world_to_pixel(x, z);
+        assert!(near(got, want), "texel at x {x}, z {z}: {got:?}, expected {want:?}");
     }
 }

@@ -50,14 +50,7 @@ pub fn run(args: ConvertArgs) -> Result<Outcome, Failure> {
 
     let warnings: Vec<Warning> = match format {
         ExportFormat::Pov => {
-            let options = pov::PovOptions {
-                texture_dir: args
-                    .input
-                    .parent()
-                    .filter(|p| !p.as_os_str().is_empty())
-                    .map(|p| p.display().to_string()),
-                ..pov::PovOptions::default()
-            };
+            let options = pov::PovOptions::default();
             let (text, warnings) = pov::write_string(&scene, &options).into_diagnostic()?;
             write(&output, text.as_bytes())?;
             warnings

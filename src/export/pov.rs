@@ -31,28 +31,25 @@ use std::fmt::Write as _;
 /// Choices the scene file does not make.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PovOptions {
-    /// `max_trace_level` when the scene has no `max_depth=`; the built-in
-    /// renderer's default recursion bound.
+    /// Secondary-ray depth bound when the scene has no `max_depth=` (the
+    /// format's default, 8).
     pub default_max_depth: u32,
-    /// Light radius for soft shadows when a light has no `radius=`.
-    pub default_light_radius: f64,
+    /// Light radius for soft shadows when a light has no `radius=`, as a
+    /// fraction of the light's distance to the VCS origin (docs/format.md).
+    pub default_light_radius_fraction: f64,
     /// Area-light samples per light when the scene has no `shadow_samples=`.
     pub default_shadow_samples: u32,
     /// Focal-blur samples per pixel when the scene has no `lens_samples=`.
     pub default_lens_samples: u32,
-    /// Prefix for `texture=` file names (POV-Ray resolves relative names
-    /// against its working directory, not the scene file).
-    pub texture_dir: Option<String>,
 }
 
 impl Default for PovOptions {
     fn default() -> Self {
         PovOptions {
-            default_max_depth: 5,
-            default_light_radius: 0.1,
+            default_max_depth: 8,
+            default_light_radius_fraction: 0.02,
             default_shadow_samples: 16,
             default_lens_samples: 16,
-            texture_dir: None,
         }
     }
 }
@@ -79,7 +76,7 @@ const INSIDE_VECTOR: [f64; 3] = [0.2673, 0.5345, 0.8018];
 /// Writes `scene` as POV-Ray 3.7 SDL. The text is deterministic (same scene,
 /// same bytes) and starts with `#version 3.7;`.
 pub fn write_string(scene: &Scene, options: &PovOptions) -> Result<(String, Vec<Warning>), PovError> {
-    let mut w = Writer { out: String::new(), warnings: Warnings::default(), options };
+    let mut w = Writer { out: String::new(), warnings: Warnings::default(), options, image_count: 0 };
     w.scene(scene)?;
     Ok((w.out, w.warnings.into_vec()))
 }
@@ -122,6 +119,8 @@ struct Writer<'a> {
     out: String,
     warnings: Warnings,
     options: &'a PovOptions,
+    /// Numbers the `#declare`d image functions.
+    image_count: usize,
 }
 
 /// One step of the iterative object walk (deep CSG must not overflow the
@@ -156,6 +155,7 @@ impl Writer<'_> {
             "//   povray +Iscene.pov +Oscene.png {}",
             command_line(scene, 640, 480, true).join(" ")
         );
+        self.out.push_str("// Texture files are named relative to the scene file: add +L<its folder>.\n");
         self.out.push('\n');
         self.global_settings(scene)?;
         self.camera(scene)?;
@@ -239,7 +239,9 @@ impl Writer<'_> {
         let color = self.vec("light intensity", light.intensity)?;
         let effects = &scene.effects;
         if effects.soft_shadows {
-            let radius = light.radius.unwrap_or(self.options.default_light_radius);
+            let radius = light.radius.unwrap_or_else(|| {
+                self.options.default_light_radius_fraction * (light.position - scene.viewport.origin).length()
+            });
             let samples = effects.samples.shadow.unwrap_or(self.options.default_shadow_samples).max(1);
             // POV-Ray's grid is n x n; `circular` bends it into a disc and
             // `orient` turns the disc to face each lit point, which makes it
@@ -420,6 +422,12 @@ impl Writer<'_> {
                     self.line(inner + 1, &row);
                 }
                 self.line(inner, "}");
+                let textured = object.material.texture_mapped;
+                if textured {
+                    // Each face maps barycentrically: its corners are uv
+                    // (0,0), (1,0), (0,1).
+                    self.line(inner, "uv_vectors { 3, <0, 0>, <1, 0>, <0, 1> }");
+                }
                 let _ = writeln!(self.out, "{}face_indices {{ {},", "  ".repeat(inner), mesh.faces.len());
                 let mut row = String::new();
                 for (i, f) in mesh.faces.iter().enumerate() {
@@ -436,6 +444,16 @@ impl Writer<'_> {
                     self.line(inner + 1, &row);
                 }
                 self.line(inner, "}");
+                if textured {
+                    let _ = writeln!(self.out, "{}uv_indices {{ {},", "  ".repeat(inner), mesh.faces.len());
+                    let rows = mesh.faces.len().div_ceil(16);
+                    for (i, chunk) in mesh.faces.chunks(16).enumerate() {
+                        let row = vec!["<0, 1, 2>"; chunk.len()].join(", ");
+                        let comma = if i + 1 < rows { "," } else { "" };
+                        self.line(inner + 1, &format!("{row}{comma}"));
+                    }
+                    self.line(inner, "}");
+                }
                 let iv = DVec3::from_array(INSIDE_VECTOR);
                 let text = format!("inside_vector {}", self.vec("inside vector", iv)?);
                 self.line(inner, &text);
@@ -466,6 +484,172 @@ impl Writer<'_> {
         Ok(text)
     }
 
+    /// The colour: plain, or the format's texture (docs/format.md 5.1) as a
+    /// POV-Ray function pattern of the object's natural (u, v), written in
+    /// object coordinates so it moves with the object's matrix.
+    fn pigment(&mut self, object: &Object, transmit: f64, depth: usize) -> Result<String, PovError> {
+        let m = &object.material;
+        let c = m.color;
+        let t = self.num("kt", transmit)?;
+        let rgbt = |w: &Self, k: f64| -> Result<String, PovError> {
+            Ok(format!(
+                "rgbt <{}, {}, {}, {t}>",
+                w.num("colour", c.x * k)?,
+                w.num("colour", c.y * k)?,
+                w.num("colour", c.z * k)?
+            ))
+        };
+        if !m.texture_mapped {
+            return Ok(format!("pigment {{ {} }}", rgbt(self, 1.0)?));
+        }
+        let Some((u, v)) = self.uv(object)? else {
+            return Ok(format!("pigment {{ {} }}", rgbt(self, 1.0)?));
+        };
+        // A polyhedron carries per-face uv_vectors; its pattern space is (u, v, 0).
+        let uv_mapping = if matches!(object.shape, Shape::Polyhedron(_)) { "uv_mapping " } else { "" };
+        match &object.attributes.texture {
+            None => {
+                // Checker of 8 x 8 squares per repeat: even squares C, odd
+                // 0.25 C. POV-Ray's mod keeps the sign, hence the abs.
+                Ok(format!(
+                    "pigment {{ {uv_mapping}function {{ abs(mod(floor(8*({u})) + floor(8*({v})), 2)) }} color_map {{ [0.5 {}] [0.5 {}] }} }}",
+                    rgbt(self, 1.0)?,
+                    rgbt(self, 0.25)?
+                ))
+            }
+            Some(file) => {
+                let kind = match file.rsplit('.').next().map(|e| e.to_ascii_lowercase()).as_deref() {
+                    Some("jpg") | Some("jpeg") => "jpeg",
+                    _ => "png",
+                };
+                let escaped = file.replace('\\', "\\\\");
+                self.image_count += 1;
+                let name = format!("ST_image_{}", self.image_count);
+                // Linear texels (gamma 1.0) and bilinear interpolation, as
+                // the format says; a function pigment yields one channel at
+                // a time, so the colour is the average of three maps at 3x.
+                self.line(
+                    depth,
+                    &format!(
+                        "#declare {name} = function {{ pigment {{ image_map {{ {kind} \"{escaped}\" gamma 1.0 interpolate 2 }} }} }}"
+                    ),
+                );
+                let channel = |ch: &str, rgb: &str| {
+                    format!(
+                        "[1 {uv_mapping}function {{ {name}({u}, {v}, 0).{ch} }} color_map {{ [0 rgbt <0, 0, 0, {t}>] [1 rgbt <{rgb}, {t}>] }}]"
+                    )
+                };
+                Ok(format!(
+                    "pigment {{ average pigment_map {{ {} {} {} }} }}",
+                    channel("red", "3, 0, 0"),
+                    channel("green", "0, 3, 0"),
+                    channel("blue", "0, 0, 3")
+                ))
+            }
+        }
+    }
+
+    /// The natural (u, v) of docs/format.md 5.1 as POV-Ray function
+    /// expressions of the object-space point (x, y, z).
+    fn uv(&mut self, object: &Object) -> Result<Option<(String, String)>, PovError> {
+        let n = |w: &Self, x: f64| w.num("texture mapping", x);
+        let scale = object.attributes.texture_scale.unwrap_or(1.0);
+        Ok(Some(match &object.shape {
+            Shape::Sphere { center, radius } => {
+                let (cx, cy, cz, r) =
+                    (n(self, center.x)?, n(self, center.y)?, n(self, center.z)?, n(self, *radius)?);
+                (
+                    format!("0.5 + atan2((x-({cx}))/{r}, (z-({cz}))/{r})/(2*pi)"),
+                    format!("0.5 + asin(min(1, max(-1, (y-({cy}))/{r})))/pi"),
+                )
+            }
+            Shape::RectXz { x_min, x_max, z_min, z_max, .. } => (
+                format!("(x-({}))/{}", n(self, *x_min)?, n(self, x_max - x_min)?),
+                format!("(z-({}))/{}", n(self, *z_min)?, n(self, z_max - z_min)?),
+            ),
+            Shape::Cuboid { min, size } => {
+                let max = *min + *size;
+                let (x0, y0, z0) = (n(self, min.x)?, n(self, min.y)?, n(self, min.z)?);
+                let (x1, y1, z1) = (n(self, max.x)?, n(self, max.y)?, n(self, max.z)?);
+                let (dx, dy, dz) = (n(self, size.x)?, n(self, size.y)?, n(self, size.z)?);
+                // The face a point lies on is the one it is nearest to.
+                let ex = format!("min(abs(x-({x0})), abs(x-({x1})))");
+                let ey = format!("min(abs(y-({y0})), abs(y-({y1})))");
+                let ez = format!("min(abs(z-({z0})), abs(z-({z1})))");
+                let pick = |fx: String, fy: String, fz: String| {
+                    format!("select({ex} - min({ey}, {ez}), {fx}, select({ey} - {ez}, {fy}, {fz}))")
+                };
+                (
+                    pick(format!("(z-({z0}))/{dz}"), format!("(x-({x0}))/{dx}"), format!("(x-({x0}))/{dx}")),
+                    pick(format!("(y-({y0}))/{dy}"), format!("(z-({z0}))/{dz}"), format!("(y-({y0}))/{dy}")),
+                )
+            }
+            Shape::Triangle { vertices: [a, b, c] } => {
+                // Barycentric (u, v) with p = (1-u-v) a + u b + v c are
+                // linear in p: u = alpha.(p - a), v = beta.(p - a).
+                let (e1, e2) = (*b - *a, *c - *a);
+                let (d00, d01, d11) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+                let denom = d00 * d11 - d01 * d01;
+                if denom.abs() < 1e-300 {
+                    return Ok(None);
+                }
+                let alpha = (e1 * d11 - e2 * d01) / denom;
+                let beta = (e2 * d00 - e1 * d01) / denom;
+                let lin = |w: &Self, g: DVec3| -> Result<String, PovError> {
+                    Ok(format!(
+                        "({})*x + ({})*y + ({})*z + ({})",
+                        n(w, g.x)?,
+                        n(w, g.y)?,
+                        n(w, g.z)?,
+                        n(w, -g.dot(*a))?
+                    ))
+                };
+                (lin(self, alpha)?, lin(self, beta)?)
+            }
+            Shape::Plane { normal, .. } => {
+                let s = n(self, scale)?;
+                let a = normal.abs();
+                if a.y >= a.x && a.y >= a.z {
+                    (format!("x/{s}"), format!("z/{s}"))
+                } else if a.x >= a.z {
+                    (format!("z/{s}"), format!("y/{s}"))
+                } else {
+                    (format!("x/{s}"), format!("y/{s}"))
+                }
+            }
+            Shape::Quadric { .. } => {
+                let s = n(self, scale)?;
+                (format!("x/{s}"), format!("z/{s}"))
+            }
+            Shape::Polyhedron(_) => ("x".to_string(), "y".to_string()),
+            Shape::Csg(_) => return Ok(None),
+        }))
+    }
+
+    /// The format's bump function h(p) = A sin(2 pi x/s) sin(2 pi y/s)
+    /// sin(2 pi z/s) as a POV-Ray function normal. POV-Ray adds
+    /// -(2/15) bump_size grad(f) to the normal (four samples of a tetrahedral
+    /// stencil, normal.cpp), so bump_size 7.5 adds -grad(h), as the format
+    /// does; unlike the format, POV-Ray keeps the gradient's normal
+    /// component, which only matters where the bumps are steep.
+    fn bump(&mut self, object: &Object) -> Result<String, PovError> {
+        let a = object.attributes.bump_amplitude.unwrap_or(0.05);
+        let s = object.attributes.bump_scale.unwrap_or(0.5);
+        if a > 0.5 {
+            self.warnings
+                .push("pov::bump", "bump amplitudes above 0.5 are clipped by POV-Ray's pattern range [0, 1]");
+        }
+        self.warnings.push(
+            "pov::bump-approx",
+            "bump maps are approximated: POV-Ray estimates the gradient numerically and keeps its normal component",
+        );
+        let (a, s, accuracy) =
+            (self.num("bump amplitude", a)?, self.num("bump scale", s)?, self.num("bump scale", s / 1000.0)?);
+        Ok(format!(
+            " normal {{ function {{ 0.5 + {a}*sin(2*pi*x/{s})*sin(2*pi*y/{s})*sin(2*pi*z/{s}) }} bump_size 7.5 accuracy {accuracy} }}"
+        ))
+    }
+
     fn material(&mut self, object: &Object, depth: usize) -> Result<(), PovError> {
         let m: &Material = &object.material;
         let transmit = if m.transparent { m.kt.clamp(0.0, MAX_TRANSMIT) } else { 0.0 };
@@ -478,28 +662,8 @@ impl Writer<'_> {
         // POV-Ray multiplies ambient and diffuse (not phong, not reflection)
         // by 1 - transmit; dividing here restores the format's ka and kd.
         let compensate = 1.0 / (1.0 - transmit);
-        let c = m.color;
-        let pigment = if transmit > 0.0 {
-            format!(
-                "pigment {{ rgbt <{}, {}, {}, {}> }}",
-                self.num("colour", c.x)?,
-                self.num("colour", c.y)?,
-                self.num("colour", c.z)?,
-                self.num("kt", transmit)?
-            )
-        } else {
-            format!("pigment {{ rgb {} }}", self.vec("colour", c)?)
-        };
-        if m.texture_mapped || object.attributes.texture.is_some() {
-            self.warnings.push(
-                "pov::texture",
-                "texture maps are exported as the object's plain colour (the format's texture mapping is not mapped to POV-Ray yet)",
-            );
-        }
-        if m.bump_mapped {
-            self.warnings
-                .push("pov::bump", "bump maps are not exported to POV-Ray yet; the surface is smooth");
-        }
+        let pigment = self.pigment(object, transmit, depth)?;
+        let normal = if m.bump_mapped { self.bump(object)? } else { String::new() };
         let mut finish = format!(
             "finish {{ ambient {} diffuse {} phong {} phong_size {} specular 0",
             self.num("ka", m.ka * compensate)?,
@@ -511,7 +675,7 @@ impl Writer<'_> {
             let _ = write!(finish, " reflection {{ {} }}", self.num("ks", m.ks)?);
         }
         finish.push_str(" }");
-        self.line(depth, &format!("texture {{ {pigment} {finish} }}"));
+        self.line(depth, &format!("texture {{ {pigment}{normal} {finish} }}"));
         if m.transparent {
             let text = format!("interior {{ ior {} }}", self.num("refractive index", m.refractive_index)?);
             self.line(depth, &text);

@@ -210,6 +210,15 @@ pub fn kitchen_sink() -> Scene {
         transformed,
         csg,
     ]);
+    // Textures and bumps on every kind of primitive: checker by default,
+    // an image (`tex.png`, written by `write_texture`) on the sphere.
+    for object in s.objects.iter_mut() {
+        object.material.texture_mapped = true;
+    }
+    s.objects[4].attributes.texture = Some("tex.png".to_string());
+    s.objects[6].material.bump_mapped = true;
+    s.objects[0].attributes.texture_scale = Some(2.0);
+    s.objects[0].material.bump_mapped = true;
     s.effects.soft_shadows = true;
     s.effects.depth_of_field = true;
     s.effects.aperture = 8.0;
@@ -224,4 +233,14 @@ pub fn kitchen_sink() -> Scene {
         radius: Some(0.3),
     });
     s
+}
+
+/// A 2 x 2 texture: red, green / blue, white (top row first).
+pub fn write_texture(path: &Path) {
+    let mut img = image::RgbImage::new(2, 2);
+    img.put_pixel(0, 0, image::Rgb([255, 0, 0]));
+    img.put_pixel(1, 0, image::Rgb([0, 255, 0]));
+    img.put_pixel(0, 1, image::Rgb([0, 0, 255]));
+    img.put_pixel(1, 1, image::Rgb([255, 255, 255]));
+    img.save(path).unwrap();
 }

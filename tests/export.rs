@@ -201,6 +201,10 @@ mod gltf_export {
 
     /// Runs the Khronos validator through tests/node/validate.js; returns the
     /// issues object.
+    pub(crate) fn validate_file(file: &Path) -> serde_json::Value {
+        validate(file)
+    }
+
     fn validate(file: &Path) -> serde_json::Value {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/node/validate.js");
         let modules = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/node/node_modules/gltf-validator");
@@ -365,5 +369,126 @@ fn pov_textures_follow_the_format_mapping() {
     {
         let got = world_to_pixel(x, z);
         assert!(near(got, want), "texel at x {x}, z {z}: {got:?}, expected {want:?}");
+    }
+}
+
+/// `scenetool convert SCENE -o OUT` over every valid fixture.
+mod cli {
+    use super::*;
+    use assert_cmd::Command;
+    use std::path::{Path, PathBuf};
+
+    fn scenetool() -> Command {
+        let mut cmd = Command::cargo_bin("scenetool").unwrap();
+        cmd.env("NO_COLOR", "1").env_remove("CLICOLOR_FORCE");
+        cmd
+    }
+
+    fn valid_fixtures() -> Vec<PathBuf> {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/valid");
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "scene"))
+            .collect();
+        files.sort();
+        assert!(!files.is_empty());
+        files
+    }
+
+    #[test]
+    fn every_valid_fixture_exports_renders_validates_and_is_deterministic() {
+        let dir = tempfile::tempdir().unwrap();
+        for fixture in valid_fixtures() {
+            let stem = fixture.file_stem().unwrap().to_string_lossy().to_string();
+            for ext in ["pov", "gltf", "glb"] {
+                let mut outputs = Vec::new();
+                for round in 0..2 {
+                    let out = dir.path().join(format!("{stem}-{round}.{ext}"));
+                    scenetool()
+                        .args(["convert", "--tessellation", "12"])
+                        .arg(&fixture)
+                        .arg("-o")
+                        .arg(&out)
+                        .assert()
+                        .code(0);
+                    let mut bytes = std::fs::read(&out).unwrap();
+                    if ext == "gltf" {
+                        // The buffer file name differs between rounds.
+                        let bin = std::fs::read(dir.path().join(format!("{stem}-{round}.bin"))).unwrap();
+                        bytes = String::from_utf8(bytes)
+                            .unwrap()
+                            .replace(&format!("{stem}-{round}.bin"), "X")
+                            .into_bytes();
+                        bytes.extend(bin);
+                    }
+                    outputs.push((out, bytes));
+                }
+                assert_eq!(outputs[0].1, outputs[1].1, "{stem}.{ext} differs between two exports");
+                let path = &outputs[0].0;
+                if ext == "pov" {
+                    let povray = povray().expect("povray missing");
+                    let png = dir.path().join(format!("{stem}.png"));
+                    let text = std::fs::read_to_string(path).unwrap();
+                    assert!(text.starts_with("#version 3.7;"));
+                    let result = std::process::Command::new(povray)
+                        .arg(format!("+I{}", path.display()))
+                        .arg(format!("+O{}", png.display()))
+                        .args(["+W32", "+H24", "-D", "-A", "File_Gamma=1.0"])
+                        .arg(format!("+L{}", fixture.parent().unwrap().display()))
+                        .current_dir(dir.path())
+                        .output()
+                        .unwrap();
+                    assert!(result.status.success(), "{stem}: {}", String::from_utf8_lossy(&result.stderr));
+                } else {
+                    let issues = gltf_export::validate_file(path);
+                    assert_eq!(issues["numErrors"], 0, "{stem}.{ext}: {issues}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn convert_refuses_scenes_with_errors_and_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/invalid/radius.scene");
+        let out = dir.path().join("bad.pov");
+        let result = scenetool().arg("convert").arg(&bad).arg("-o").arg(&out).assert().code(1);
+        let stderr = String::from_utf8_lossy(&result.get_output().stderr).to_string();
+        assert!(stderr.contains("scene::radius"), "{stderr}");
+        assert!(!out.exists());
+    }
+
+    #[test]
+    fn convert_never_overwrites_its_input_and_asks_before_overwriting() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("a.scene");
+        std::fs::copy(&valid_fixtures()[0], &input).unwrap();
+        let before = std::fs::read(&input).unwrap();
+        scenetool()
+            .arg("convert")
+            .arg(&input)
+            .arg("-o")
+            .arg(&input)
+            .args(["--to", "pov", "--force"])
+            .assert()
+            .code(2);
+        assert_eq!(std::fs::read(&input).unwrap(), before);
+        // --to overrides the extension.
+        let out = dir.path().join("a.txt");
+        scenetool().arg("convert").arg(&input).arg("-o").arg(&out).args(["--to", "glb"]).assert().code(0);
+        assert_eq!(&std::fs::read(&out).unwrap()[..4], b"glTF");
+        scenetool().arg("convert").arg(&input).arg("-o").arg(&out).args(["--to", "pov"]).assert().code(2);
+        scenetool()
+            .arg("convert")
+            .arg(&input)
+            .arg("-o")
+            .arg(&out)
+            .args(["--to", "pov", "--force"])
+            .assert()
+            .code(0);
+        assert!(std::fs::read_to_string(&out).unwrap().starts_with("#version 3.7;"));
+        // No extension to go by.
+        scenetool().arg("convert").arg(&input).arg("-o").arg(dir.path().join("a.xyz")).assert().code(2);
     }
 }

@@ -40,17 +40,28 @@ pub struct GltfOptions {
     /// Segments around a sphere (rings are half as many); grid cells per
     /// axis for quadrics.
     pub tessellation: u32,
-    /// Half-size of the quad that stands in for an infinite plane, and of
-    /// the cube around the eye over which an unbounded quadric is
-    /// tessellated.
-    pub extent: f64,
+    /// The size of the region where infinite surfaces are kept, in world
+    /// units; `None` = the view scale `s = |eye - VCS origin| + max(W, H)`.
+    /// An infinite plane becomes a square of half-size `50 s` centred on
+    /// the plane's point nearest the VCS origin; an unbounded quadric is
+    /// tessellated inside the cube of half-size `2 s` around the VCS origin,
+    /// on a grid of `4 * tessellation` cells per axis.
+    pub view_scale: Option<f64>,
 }
 
 impl Default for GltfOptions {
     fn default() -> Self {
-        GltfOptions { tessellation: 48, extent: 100.0 }
+        GltfOptions { tessellation: 48, view_scale: None }
     }
 }
+
+/// Plane half-size, in view scales.
+const PLANE_EXTENT: f64 = 50.0;
+/// Half-size of the box for unbounded quadrics, in view scales.
+const QUADRIC_EXTENT: f64 = 2.0;
+/// Grid refinement for unbounded quadrics: their box is much larger than
+/// a bounded object's.
+const QUADRIC_REFINE: u32 = 4;
 
 #[derive(Debug, thiserror::Error)]
 pub enum GltfError {
@@ -120,7 +131,10 @@ pub fn export(scene: &Scene, options: &GltfOptions) -> Result<GltfExport, GltfEr
     b.root.asset = json::Asset { generator: Some("scenetool".to_string()), ..json::Asset::default() };
     b.camera(scene)?;
     b.lights(scene)?;
-    let eye = scene.viewport.eye_world().ok_or(GltfError::DegenerateViewport)?;
+    let vp = &scene.viewport;
+    let eye = vp.eye_world().ok_or(GltfError::DegenerateViewport)?;
+    let view_scale = options.view_scale.unwrap_or((eye - vp.origin).length() + vp.width.max(vp.height));
+    let focus = vp.origin;
     // CSG operands are exported on their own with their accumulated
     // transform; an explicit stack keeps deep nesting off the call stack.
     let mut stack: Vec<(&Object, Option<DMat4>)> = scene.objects.iter().rev().map(|o| (o, None)).collect();
@@ -138,7 +152,7 @@ pub fn export(scene: &Scene, options: &GltfOptions) -> Result<GltfExport, GltfEr
             stack.push((&csg.left, transform));
             continue;
         }
-        b.object(object, transform, eye)?;
+        b.object(object, transform, focus, view_scale)?;
     }
     let nodes = std::mem::take(&mut b.nodes);
     b.root.scenes.push(json::Scene { extensions: None, extras: Default::default(), name: None, nodes });
@@ -291,12 +305,18 @@ impl Builder<'_> {
         Ok(())
     }
 
-    fn object(&mut self, object: &Object, transform: Option<DMat4>, eye: DVec3) -> Result<(), GltfError> {
+    fn object(
+        &mut self,
+        object: &Object,
+        transform: Option<DMat4>,
+        focus: DVec3,
+        scale: f64,
+    ) -> Result<(), GltfError> {
         let n = self.options.tessellation;
-        let extent = self.options.extent;
-        // A transformed plane or quadric is tessellated around the eye as
-        // seen in object space.
-        let local_eye = transform.map_or(eye, |m| m.inverse().transform_point3(eye));
+        // A transformed plane or quadric is tessellated around the focus as
+        // seen in object space (the region is then as large as the matrix
+        // makes it).
+        let local_focus = transform.map_or(focus, |m| m.inverse().transform_point3(focus));
         let (mut mesh, double_sided) = match &object.shape {
             Shape::Sphere { center, radius } => (tessellate::sphere(*center, *radius, n), false),
             Shape::Cuboid { min, size } => (tessellate::cuboid(*min, *size), false),
@@ -305,11 +325,12 @@ impl Builder<'_> {
             }
             Shape::Triangle { vertices } => (tessellate::triangle(*vertices), true),
             Shape::Plane { point, normal } => {
+                let extent = PLANE_EXTENT * scale;
                 self.warnings.push(
                     "gltf::plane",
-                    format!("infinite planes are exported as squares of half-size {extent} around the eye"),
+                    format!("infinite planes are exported as squares of half-size {extent:.4} around the VCS origin"),
                 );
-                (tessellate::plane(*point, *normal, local_eye, extent), true)
+                (tessellate::plane(*point, *normal, local_focus, extent), true)
             }
             Shape::Quadric { coefficients } => match tessellate::ellipsoid_bounds(coefficients) {
                 Some((lo, hi)) => {
@@ -317,12 +338,14 @@ impl Builder<'_> {
                     (tessellate::quadric(coefficients, lo - pad, hi + pad, n), false)
                 }
                 None => {
+                    let half = QUADRIC_EXTENT * scale;
                     self.warnings.push(
                         "gltf::quadric",
-                        format!("unbounded quadrics are tessellated inside a cube of half-size {extent} around the eye"),
+                        format!("unbounded quadrics are tessellated inside a cube of half-size {half:.4} around the VCS origin"),
                     );
-                    let half = DVec3::splat(extent);
-                    (tessellate::quadric(coefficients, local_eye - half, local_eye + half, n), true)
+                    let half = DVec3::splat(half);
+                    let cells = n.saturating_mul(QUADRIC_REFINE);
+                    (tessellate::quadric(coefficients, local_focus - half, local_focus + half, cells), true)
                 }
             },
             Shape::Polyhedron(p) => {

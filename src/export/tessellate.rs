@@ -6,10 +6,12 @@
 //!   normals (the exact sphere normal at every vertex);
 //! - cuboid: 12 triangles, flat normals; rectangle, triangle: exact;
 //! - plane: one quad of half-size `extent` centred on the point of the plane
-//!   nearest to `focus` (the eye), so the visible part is covered;
-//! - quadric: marching tetrahedra on an `n`³ grid over a box, normals from
-//!   the gradient. The box is the quadric's exact bounding box when it is an
-//!   ellipsoid, otherwise a cube of half-size `extent` around `focus`.
+//!   nearest to `focus`, so the visible part is covered;
+//! - quadric: marching tetrahedra over a box, normals from the gradient. The
+//!   box is the quadric's exact bounding box (1% margin) with an `n`³ grid
+//!   when it is an ellipsoid; otherwise (cylinders, cones, hyperboloids,
+//!   paraboloids) the exporter chooses a cube around what the camera looks
+//!   at and a finer grid (see `export::gltf`).
 
 use crate::scene::Polyhedron;
 use glam::{DMat3, DVec3};
@@ -219,34 +221,39 @@ pub fn ellipsoid_bounds(c: &[f64; 10]) -> Option<(DVec3, DVec3)> {
 
 /// Marching tetrahedra over the box `[lo, hi]` on an `n`³ grid. Cells are
 /// split into six tetrahedra around the main diagonal, which keeps
-/// neighbouring cells' faces consistent, so the surface has no cracks.
+/// neighbouring cells' faces consistent, so the surface has no cracks. The
+/// grid is evaluated one slab of cells at a time (two layers of values), so
+/// memory is O(n²) whatever `n` is.
 pub fn quadric(c: &[f64; 10], lo: DVec3, hi: DVec3, n: u32) -> TriMesh {
     let n = n.max(2) as usize;
     let step = (hi - lo) / n as f64;
     let at = |i: usize, j: usize, k: usize| lo + step * DVec3::new(i as f64, j as f64, k as f64);
     let stride = n + 1;
-    let mut values = vec![0.0; stride * stride * stride];
-    for k in 0..=n {
+    let layer = |k: usize| -> Vec<f64> {
+        let mut values = Vec::with_capacity(stride * stride);
         for j in 0..=n {
             for i in 0..=n {
-                values[(k * stride + j) * stride + i] = quadric_eval(c, at(i, j, k)).0;
+                values.push(quadric_eval(c, at(i, j, k)).0);
             }
         }
-    }
+        values
+    };
     const CORNERS: [[usize; 3]; 8] =
         [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]];
     const TETS: [[usize; 4]; 6] =
         [[0, 5, 1, 6], [0, 1, 2, 6], [0, 2, 3, 6], [0, 3, 7, 6], [0, 7, 4, 6], [0, 4, 5, 6]];
+    let min_area2 = 1e-24 * step.length_squared().powi(2);
     let mut mesh = TriMesh::default();
     let emit = |mesh: &mut TriMesh, tri: [DVec3; 3]| {
         let geometric = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
-        if geometric.length_squared() <= 1e-30 * step.length_squared().powi(2) {
+        if geometric.length_squared() <= min_area2 {
             return;
         }
         let centroid = (tri[0] + tri[1] + tri[2]) / 3.0;
         let outward = quadric_eval(c, centroid).1;
-        let tri = if geometric.dot(outward) < 0.0 { [tri[0], tri[2], tri[1]] } else { tri };
-        let fallback = if geometric.dot(outward) < 0.0 { -geometric } else { geometric };
+        let flip = geometric.dot(outward) < 0.0;
+        let tri = if flip { [tri[0], tri[2], tri[1]] } else { tri };
+        let fallback = if flip { -geometric } else { geometric };
         for p in tri {
             let normal =
                 quadric_eval(c, p).1.try_normalize().or(fallback.try_normalize()).unwrap_or(DVec3::Y);
@@ -254,31 +261,49 @@ pub fn quadric(c: &[f64; 10], lo: DVec3, hi: DVec3, n: u32) -> TriMesh {
             mesh.indices.push(index);
         }
     };
+    let mut below = layer(0);
     for k in 0..n {
+        let above = layer(k + 1);
         for j in 0..n {
             for i in 0..n {
                 let corner: [(DVec3, f64); 8] = CORNERS.map(|[a, b, d]| {
-                    let (ii, jj, kk) = (i + a, j + b, k + d);
-                    (at(ii, jj, kk), values[(kk * stride + jj) * stride + ii])
+                    let (ii, jj) = (i + a, j + b);
+                    let values = if d == 0 { &below } else { &above };
+                    (at(ii, jj, k + d), values[jj * stride + ii])
                 });
+                if corner.iter().all(|v| v.1 < 0.0) || corner.iter().all(|v| v.1 >= 0.0) {
+                    continue;
+                }
                 for tet in TETS {
                     let v = tet.map(|t| corner[t]);
-                    let inside: Vec<usize> = (0..4).filter(|&t| v[t].1 < 0.0).collect();
-                    let outside: Vec<usize> = (0..4).filter(|&t| v[t].1 >= 0.0).collect();
+                    let mut inside = [0usize; 4];
+                    let mut outside = [0usize; 4];
+                    let (mut ni, mut no) = (0, 0);
+                    for (t, corner) in v.iter().enumerate() {
+                        if corner.1 < 0.0 {
+                            inside[ni] = t;
+                            ni += 1;
+                        } else {
+                            outside[no] = t;
+                            no += 1;
+                        }
+                    }
                     let cross = |a: usize, b: usize| {
                         let (pa, fa) = v[a];
                         let (pb, fb) = v[b];
-                        let t = fa / (fa - fb);
-                        pa + (pb - pa) * t
+                        pa + (pb - pa) * (fa / (fa - fb))
                     };
-                    match inside.len() {
-                        1 | 3 => {
-                            let (lone, others) =
-                                if inside.len() == 1 { (inside[0], &outside) } else { (outside[0], &inside) };
+                    match ni {
+                        1 => {
+                            let l = inside[0];
                             emit(
                                 &mut mesh,
-                                [cross(lone, others[0]), cross(lone, others[1]), cross(lone, others[2])],
+                                [cross(l, outside[0]), cross(l, outside[1]), cross(l, outside[2])],
                             );
+                        }
+                        3 => {
+                            let l = outside[0];
+                            emit(&mut mesh, [cross(l, inside[0]), cross(l, inside[1]), cross(l, inside[2])]);
                         }
                         2 => {
                             let (a, b) = (inside[0], inside[1]);
@@ -292,6 +317,7 @@ pub fn quadric(c: &[f64; 10], lo: DVec3, hi: DVec3, n: u32) -> TriMesh {
                 }
             }
         }
+        below = above;
     }
     mesh
 }

@@ -145,6 +145,30 @@ pub struct ConvertArgs {
     /// Export format (default: from the output extension).
     #[arg(long)]
     pub to: Option<ExportFormat>,
+    /// Import: apply glTF node transforms to the vertices instead of writing
+    /// each object's matrix (IsAffineTransformed).
+    #[arg(long)]
+    pub bake_transforms: bool,
+    /// Import: accept buffer, image, MTL and texture paths that leave the
+    /// model's folder (absolute or `../`).
+    #[arg(long)]
+    pub allow_outside_paths: bool,
+    /// Import: the source's up axis; the scene is Y-up.
+    #[arg(long, value_enum, default_value_t = UpAxisArg::Y)]
+    pub up_axis: UpAxisArg,
+    /// Import: reverse the winding of every face (for clockwise sources).
+    #[arg(long)]
+    pub flip_winding: bool,
+    /// glTF export: segments around a sphere's equator (rings are half as
+    /// many); quadrics are sampled on a grid of this many cells per axis.
+    #[arg(long, default_value_t = 48, value_parser = clap::value_parser!(u32).range(3..=4096))]
+    pub tessellation: u32,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum UpAxisArg {
+    Y,
+    Z,
 }
 
 #[derive(Args, Debug)]
@@ -169,6 +193,38 @@ pub enum Outcome {
 
 /// A subcommand that could not run (exit 2).
 pub type Failure = miette::Report;
+
+/// A scene text read from a file or standard input, with the name that
+/// diagnostics show for it.
+pub struct Source {
+    pub name: String,
+    pub text: String,
+}
+
+/// Reads a text file (`-` is standard input), refusing what is not UTF-8
+/// text with a message naming the file and the line and column.
+pub fn read_source(path: &std::path::Path) -> Result<Source, Failure> {
+    use std::io::Read;
+    let (name, bytes) = if path.as_os_str() == "-" {
+        let mut bytes = Vec::new();
+        std::io::stdin()
+            .read_to_end(&mut bytes)
+            .map_err(|e| miette::miette!(code = "io::read", "cannot read standard input: {e}"))?;
+        ("<stdin>".to_string(), bytes)
+    } else {
+        let bytes = std::fs::read(path)
+            .map_err(|e| miette::miette!(code = "io::read", "cannot read {}: {e}", path.display()))?;
+        (path.display().to_string(), bytes)
+    };
+    let text = scenetool::util::decode_text(&bytes)
+        .map_err(|e| miette::miette!(code = "io::encoding", "{name}: {e}"))?;
+    Ok(Source { name, text })
+}
+
+/// Whether colour should be used on a stream.
+pub fn use_color(stream_is_terminal: bool) -> bool {
+    stream_is_terminal && std::env::var_os("NO_COLOR").is_none()
+}
 
 pub fn dispatch(cli: Cli) -> ExitCode {
     let result = match cli.command {

@@ -90,7 +90,8 @@ pub fn encode(kind: FileKind, image: &Image) -> Result<Vec<u8>, String> {
             Ok(out)
         }
         FileKind::Exr => {
-            let bytes: Vec<u8> = image.pixels.iter().flat_map(|p| p.iter().flat_map(|v| v.to_ne_bytes())).collect();
+            let bytes: Vec<u8> =
+                image.pixels.iter().flat_map(|p| p.iter().flat_map(|v| v.to_ne_bytes())).collect();
             let mut out = Cursor::new(Vec::new());
             image::codecs::openexr::OpenExrEncoder::new(&mut out)
                 .write_image(&bytes, w, h, image::ExtendedColorType::Rgb32F)
@@ -114,8 +115,10 @@ pub fn encode(kind: FileKind, image: &Image) -> Result<Vec<u8>, String> {
 /// Writes `image` to `path` (PNG, EXR or PFM by extension), atomically.
 pub fn write_image(path: &Path, image: &Image) -> Result<(), WriteError> {
     let kind = FileKind::from_path(path).ok_or_else(|| WriteError::UnknownExtension(path.to_path_buf()))?;
-    let bytes = encode(kind, image).map_err(|message| WriteError::Encode { path: path.to_path_buf(), message })?;
-    crate::util::write_atomic(path, &bytes).map_err(|source| WriteError::Io { path: path.to_path_buf(), source })
+    let bytes =
+        encode(kind, image).map_err(|message| WriteError::Encode { path: path.to_path_buf(), message })?;
+    crate::util::write_atomic(path, &bytes)
+        .map_err(|source| WriteError::Io { path: path.to_path_buf(), source })
 }
 
 /// Reads a PFM file written by [`write_image`] (for tests and tools).
@@ -143,7 +146,8 @@ pub fn read_pfm(bytes: &[u8]) -> Option<Image> {
             for c in 0..3 {
                 let i = ((row as usize * w as usize + x as usize) * 3 + c) * 4;
                 let b: [u8; 4] = data.get(i..i + 4)?.try_into().ok()?;
-                image.pixels[(y * w + x) as usize][c] = if little { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) };
+                image.pixels[(y * w + x) as usize][c] =
+                    if little { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) };
             }
         }
     }
@@ -175,7 +179,10 @@ mod tests {
             write_image(&dir.path().join(name), &image).unwrap();
             assert!(dir.path().join(name).metadata().unwrap().len() > 0);
         }
-        assert!(matches!(write_image(&dir.path().join("a.jpg"), &image), Err(WriteError::UnknownExtension(_))));
+        assert!(matches!(
+            write_image(&dir.path().join("a.jpg"), &image),
+            Err(WriteError::UnknownExtension(_))
+        ));
         assert!(write_image(&dir.path().join("missing/a.png"), &image).is_err());
         // Only the three images remain: no temporary files left behind.
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 3);

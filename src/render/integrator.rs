@@ -113,7 +113,14 @@ impl Tracer<'_> {
 
     /// The colour along `ray` (unit direction), `depth` bounces deep, with
     /// path weight `weight`.
-    pub fn trace(&self, ray: &Ray, depth: u32, weight: f64, scratch: &mut Scratch, counters: &mut Counters) -> DVec3 {
+    pub fn trace(
+        &self,
+        ray: &Ray,
+        depth: u32,
+        weight: f64,
+        scratch: &mut Scratch,
+        counters: &mut Counters,
+    ) -> DVec3 {
         let w = self.world;
         let Some(hit) = w.intersect(ray, 0.0, f64::INFINITY, scratch) else {
             return w.background;

@@ -20,7 +20,12 @@ pub struct Totals {
 
 /// Fills `pixels` (row-major, `width` per row) with `shade(i, j, ...)`,
 /// calling `progress(width)` after each row.
-pub fn render_rows<F>(width: u32, pixels: &mut [[f32; 3]], progress: &(dyn Fn(u64) + Sync), shade: F) -> Totals
+pub fn render_rows<F>(
+    width: u32,
+    pixels: &mut [[f32; 3]],
+    progress: &(dyn Fn(u64) + Sync),
+    shade: F,
+) -> Totals
 where
     F: Fn(u32, u32, &mut Scratch, &mut Counters) -> DVec3 + Sync,
 {
@@ -42,5 +47,8 @@ where
             progress(width as u64);
             totals
         })
-        .reduce(Totals::default, |a, b| Totals { counters: a.counters.add(b.counters), nonfinite: a.nonfinite + b.nonfinite })
+        .reduce(Totals::default, |a, b| Totals {
+            counters: a.counters.add(b.counters),
+            nonfinite: a.nonfinite + b.nonfinite,
+        })
 }

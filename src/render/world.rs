@@ -284,7 +284,14 @@ impl World {
         best
     }
 
-    fn hit_object(&self, object: u32, ray: &Ray, t_min: f64, t_max: f64, scratch: &mut Scratch) -> Option<Hit> {
+    fn hit_object(
+        &self,
+        object: u32,
+        ray: &Ray,
+        t_min: f64,
+        t_max: f64,
+        scratch: &mut Scratch,
+    ) -> Option<Hit> {
         match self.objects[object as usize] {
             Top::Leaf(l) => {
                 let leaf = &self.leaves[l as usize];
@@ -358,8 +365,11 @@ impl World {
             Top::Csg(c) => {
                 let (a, e) = self.csg_intervals(c, ray, scratch);
                 for iv in &scratch.csg.arena[a..e] {
-                    let ends: &[(f64, u32)] =
-                        if iv.t0 == iv.t1 { &[(iv.t0, iv.e0.leaf)] } else { &[(iv.t0, iv.e0.leaf), (iv.t1, iv.e1.leaf)] };
+                    let ends: &[(f64, u32)] = if iv.t0 == iv.t1 {
+                        &[(iv.t0, iv.e0.leaf)]
+                    } else {
+                        &[(iv.t0, iv.e0.leaf), (iv.t1, iv.e1.leaf)]
+                    };
                     for &(t, leaf) in ends {
                         if t > 0.0 && t < t_max && leaf != NO_LEAF {
                             let m = self.leaves[leaf as usize].material;

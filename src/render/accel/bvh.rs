@@ -338,11 +338,8 @@ fn split<R: Real>(refs: &mut [PrimRef<R>], depth: u32) -> (Aabb<R>, Option<(usiz
     if n <= 1 {
         return (bounds, None);
     }
-    let ext = [
-        cbounds.max[0] - cbounds.min[0],
-        cbounds.max[1] - cbounds.min[1],
-        cbounds.max[2] - cbounds.min[2],
-    ];
+    let ext =
+        [cbounds.max[0] - cbounds.min[0], cbounds.max[1] - cbounds.min[1], cbounds.max[2] - cbounds.min[2]];
     let widest = (0..3).fold(0, |best, a| if ext[a] > ext[best] { a } else { best });
     let median = |refs: &mut [PrimRef<R>], axis: usize| {
         let mid = n / 2;
@@ -447,10 +444,8 @@ fn build_par<R: Real>(refs: &mut [PrimRef<R>], base: usize, depth: u32) -> Vec<N
         return vec![Node::leaf(&bounds, base, n)];
     };
     let (left, right) = refs.split_at_mut(mid);
-    let (lv, rv) = rayon::join(
-        || build_par(left, base, depth + 1),
-        || build_par(right, base + mid, depth + 1),
-    );
+    let (lv, rv) =
+        rayon::join(|| build_par(left, base, depth + 1), || build_par(right, base + mid, depth + 1));
     let second = 1 + lv.len();
     let mut nodes = Vec::with_capacity(1 + lv.len() + rv.len());
     nodes.push(Node::interior(&bounds, second, axis));

@@ -15,7 +15,7 @@ pub mod bvh;
 use std::fmt::Debug;
 use std::ops::{Add, Div, Mul, Sub};
 
-pub use bvh::{Aabb, Bvh, BoxRay, Node};
+pub use bvh::{Aabb, BoxRay, Bvh, Node};
 
 /// The scalar a BVH is built and traversed in (`f32` or `f64`).
 pub trait Real:

@@ -264,7 +264,10 @@ mod tests {
         let b = [iv(0.5, 2.0, 1), iv(4.0, 5.0, 1)];
         assert_eq!(run(CsgOp::Union, &a, &b), vec![(0.0, 2.0), (3.0, 5.0)]);
         // A surface inside a solid disappears; outside it stays.
-        assert_eq!(run(CsgOp::Union, &[iv(1.0, 1.0, 0), iv(9.0, 9.0, 0)], &b), vec![(0.5, 2.0), (4.0, 5.0), (9.0, 9.0)]);
+        assert_eq!(
+            run(CsgOp::Union, &[iv(1.0, 1.0, 0), iv(9.0, 9.0, 0)], &b),
+            vec![(0.5, 2.0), (4.0, 5.0), (9.0, 9.0)]
+        );
     }
 
     #[test]

@@ -35,12 +35,29 @@ use glam::DVec3;
 /// A primitive in its own coordinates.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Geom {
-    Sphere { c: DVec3, r: f64 },
-    Cuboid { min: DVec3, max: DVec3 },
-    Rect { x: [f64; 2], z: [f64; 2], y: f64 },
-    Triangle { v: [DVec3; 3] },
-    Plane { p: DVec3, n: DVec3 },
-    Quadric { q: [f64; 10] },
+    Sphere {
+        c: DVec3,
+        r: f64,
+    },
+    Cuboid {
+        min: DVec3,
+        max: DVec3,
+    },
+    Rect {
+        x: [f64; 2],
+        z: [f64; 2],
+        y: f64,
+    },
+    Triangle {
+        v: [DVec3; 3],
+    },
+    Plane {
+        p: DVec3,
+        n: DVec3,
+    },
+    Quadric {
+        q: [f64; 10],
+    },
     /// Index into [`crate::render::world::World::meshes`].
     Mesh(u32),
 }

@@ -92,7 +92,14 @@ impl Mesh {
     /// Calls `f(t, triangle)` for hits in `(t_min, t_max)` in no particular
     /// order until it returns `true`.
     #[inline]
-    pub fn for_each_hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64, mut f: impl FnMut(f64, u32) -> bool) {
+    pub fn for_each_hit(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        t_min: f64,
+        t_max: f64,
+        mut f: impl FnMut(f64, u32) -> bool,
+    ) {
         let r = MeshRay::new(o, d);
         let t_min = f32::from_f64_down(t_min);
         let t_max = f32::from_f64_up(t_max);
@@ -139,15 +146,9 @@ mod tests {
 
     /// An octahedron with outward counter-clockwise faces.
     pub fn octahedron() -> Polyhedron {
-        let vertices = vec![
-            DVec3::X,
-            -DVec3::X,
-            DVec3::Y,
-            -DVec3::Y,
-            DVec3::Z,
-            -DVec3::Z,
-        ];
-        let faces = vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
+        let vertices = vec![DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z];
+        let faces =
+            vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
         Polyhedron { vertices, faces }
     }
 

@@ -25,7 +25,8 @@ impl Transform {
         let inv = m.inverse();
         let lin = DMat3::from_mat4(m);
         let normal = DMat3::from_mat4(inv).transpose();
-        let scale = (lin.x_axis.length_squared() + lin.y_axis.length_squared() + lin.z_axis.length_squared()).sqrt();
+        let scale =
+            (lin.x_axis.length_squared() + lin.y_axis.length_squared() + lin.z_axis.length_squared()).sqrt();
         Some(Transform { m, inv, normal, scale })
     }
 
@@ -62,7 +63,9 @@ mod tests {
 
     #[test]
     fn normals_stay_perpendicular_under_shear() {
-        let m = DMat4::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.7, 2.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 3.0, 4.0, 5.0, 1.0]);
+        let m = DMat4::from_cols_array(&[
+            1.0, 0.0, 0.0, 0.0, 0.7, 2.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 3.0, 4.0, 5.0, 1.0,
+        ]);
         let t = Transform::new(m).unwrap();
         // A plane with normal n contains the tangent a; after the map the
         // mapped tangent stays perpendicular to the mapped normal.
@@ -71,7 +74,11 @@ mod tests {
         let nw = t.normal_to_world(n);
         let aw = t.m.transform_vector3(a);
         assert!(nw.dot(aw).abs() < 1e-12);
-        assert!(t.point_to_object(t.point_to_world(DVec3::new(0.3, -2.0, 7.0))).distance(DVec3::new(0.3, -2.0, 7.0)) < 1e-12);
+        assert!(
+            t.point_to_object(t.point_to_world(DVec3::new(0.3, -2.0, 7.0)))
+                .distance(DVec3::new(0.3, -2.0, 7.0))
+                < 1e-12
+        );
         assert!(Transform::new(DMat4::ZERO).is_none());
     }
 }

@@ -24,7 +24,13 @@ pub struct WoopRay<R> {
 impl<R: Real> WoopRay<R> {
     pub fn new(o: [R; 3], d: [R; 3]) -> WoopRay<R> {
         let ad = [d[0].abs(), d[1].abs(), d[2].abs()];
-        let kz = if ad[0] > ad[1] { if ad[0] > ad[2] { 0 } else { 2 } } else if ad[1] > ad[2] { 1 } else { 2 };
+        let kz = if ad[0] > ad[1] {
+            if ad[0] > ad[2] { 0 } else { 2 }
+        } else if ad[1] > ad[2] {
+            1
+        } else {
+            2
+        };
         let mut kx = (kz + 1) % 3;
         let mut ky = (kx + 1) % 3;
         // Keep the winding: swap x and y when the dominant component is negative.

@@ -51,7 +51,9 @@ fn render_with(scene: &Scene, width: u32, height: Option<u32>, threads: Option<u
 /// A scene text: the given viewport line, no effects, black background, and
 /// the given ambient and lights, then the objects.
 fn scene_text(viewport: &str, ambient: f64, lights: &[(f64, DVec3)], objects: &str) -> String {
-    let mut s = format!("{viewport}\n0   0 0   0 0 0 0 0   0 1   0 0   0 0   0 0\n0 0 0   {ambient} {ambient} {ambient}\n");
+    let mut s = format!(
+        "{viewport}\n0   0 0   0 0 0 0 0   0 1   0 0   0 0   0 0\n0 0 0   {ambient} {ambient} {ambient}\n"
+    );
     s += &format!("{}\n", lights.len());
     for (i, p) in lights {
         s += &format!("{i} {i} {i}   {} {} {}\n", p.x, p.y, p.z);
@@ -95,7 +97,8 @@ fn lambert_value_of_a_lit_plane() {
     let expected = ka * ia * c + il * kd * c * 0.8;
     let got = image.get(32, 32);
     for k in 0..3 {
-        let (g, e) = (scenetool::render::film::to_u8(got[k]), scenetool::render::film::to_u8(expected[k] as f32));
+        let (g, e) =
+            (scenetool::render::film::to_u8(got[k]), scenetool::render::film::to_u8(expected[k] as f32));
         assert!((g as i32 - e as i32).abs() <= 1, "channel {k}: {g} vs {e}");
         assert!((got[k] as f64 - expected[k]).abs() < 1.0 / 255.0);
     }
@@ -150,7 +153,8 @@ fn glass_slab_displaces_an_edge_by_the_snell_offset() {
     let width = 401u32;
     let edge_column = |image: &Image| (0..width).find(|&x| image.get(x, 200)[0] > 0.5).unwrap();
     let plain = render_with(&parse(&scene_text(vp, 1.0, &[], card)), width, Some(width), None);
-    let through = render_with(&parse(&scene_text(vp, 1.0, &[], &format!("{card}{slab}"))), width, Some(width), None);
+    let through =
+        render_with(&parse(&scene_text(vp, 1.0, &[], &format!("{card}{slab}"))), width, Some(width), None);
 
     // Closed form: for the pixel-centre ray of column i, its x at the card.
     let eye = DVec3::new(0.0, 0.0, 4.0);
@@ -207,7 +211,10 @@ fn shadow_lands_where_the_geometry_says() {
     let (a, b) = (floor_x(base - alpha), floor_x(base + alpha));
     let (lo, hi) = (a.min(b), a.max(b));
     assert!(lo > 1.0 && hi < 7.5, "the shadow must be in view: [{lo}, {hi}]");
-    assert!((first - lo).abs() <= px && (last - hi).abs() <= px, "shadow [{first}, {last}], geometry [{lo}, {hi}]");
+    assert!(
+        (first - lo).abs() <= px && (last - hi).abs() <= px,
+        "shadow [{first}, {last}], geometry [{lo}, {hi}]"
+    );
     assert_eq!(dark.len() as u32, dark.last().unwrap() - dark[0] + 1, "one unbroken shadow");
 }
 
@@ -239,7 +246,9 @@ fn check_fixture(name: &str, probes: &[(u32, u32, &str)]) {
         return;
     }
     let stored = image::open(&reference)
-        .unwrap_or_else(|e| panic!("{}: {e}; run UPDATE_REFERENCES=1 cargo test --test render", reference.display()))
+        .unwrap_or_else(|e| {
+            panic!("{}: {e}; run UPDATE_REFERENCES=1 cargo test --test render", reference.display())
+        })
         .to_rgb8();
     assert_eq!((stored.width(), stored.height()), (64, 48), "{name}");
     let ours = image.to_rgb8();
@@ -271,7 +280,10 @@ fn fixture_rect() {
 
 #[test]
 fn fixture_triangle() {
-    check_fixture("triangle", &[(32, 24, "RG"), (32, 11, "RG"), (10, 8, "bg"), (32, 40, "bg"), (54, 8, "bg")]);
+    check_fixture(
+        "triangle",
+        &[(32, 24, "RG"), (32, 11, "RG"), (10, 8, "bg"), (32, 40, "bg"), (54, 8, "bg")],
+    );
 }
 
 #[test]
@@ -282,7 +294,10 @@ fn fixture_plane() {
 #[test]
 fn fixture_quadric() {
     // The cylinder is unbounded: it reaches the top and bottom rows.
-    check_fixture("quadric", &[(15, 1, "RB"), (15, 46, "RB"), (15, 24, "RB"), (49, 24, "GB"), (49, 12, "bg"), (32, 24, "bg")]);
+    check_fixture(
+        "quadric",
+        &[(15, 1, "RB"), (15, 46, "RB"), (15, 24, "RB"), (49, 24, "GB"), (49, 12, "bg"), (32, 24, "bg")],
+    );
 }
 
 #[test]
@@ -315,7 +330,10 @@ fn fixture_csg_nested_with_transforms() {
     // The hole is at (0.3, -0.3) only if both the outer and the cylinder's
     // own transforms apply: (36, 29) sees through it, (32, 27) and (36, 22)
     // see the box, (37, 8) the sphere of the inner union.
-    check_fixture("csg-nested", &[(36, 29, "bg"), (32, 27, "G"), (36, 22, "G"), (37, 8, "G"), (22, 24, "G"), (2, 2, "bg")]);
+    check_fixture(
+        "csg-nested",
+        &[(36, 29, "bg"), (32, 27, "G"), (36, 22, "G"), (37, 8, "G"), (22, 24, "G"), (2, 2, "bg")],
+    );
 }
 
 // ---------------------------------------------------------------------------
@@ -328,7 +346,8 @@ fn one_and_many_threads_give_bit_identical_images() {
     let one = render_with(&scene, 160, None, Some(1));
     for threads in [2, 3, 5] {
         let many = render_with(&scene, 160, None, Some(threads));
-        let same = one.pixels.iter().zip(&many.pixels).all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits));
+        let same =
+            one.pixels.iter().zip(&many.pixels).all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits));
         assert!(same, "{threads} threads differ from 1");
     }
 }
@@ -417,7 +436,9 @@ fn command_renders_the_showcase_and_says_where() {
         .success();
     let stdout = String::from_utf8_lossy(&out.get_output().stdout).into_owned();
     assert!(stdout.contains("wrote showcase.png (32x24)"), "{stdout}");
-    for word in ["primary", "shadow", "reflected", "refracted", "adaptive depth", "parse", "build", "trace", "write"] {
+    for word in
+        ["primary", "shadow", "reflected", "refracted", "adaptive depth", "parse", "build", "trace", "write"]
+    {
         assert!(stdout.contains(word), "{word} missing from {stdout}");
     }
     assert!(stdout.contains("non-finite samples: 0"));
@@ -431,7 +452,14 @@ fn command_writes_exr_and_pfm() {
     let scene = root().join("fixtures/valid/render/sphere.scene");
     for name in ["a.exr", "a.pfm"] {
         let out = dir.path().join(name);
-        scenetool().arg("render").arg(&scene).arg("-o").arg(&out).args(["--width", "16", "--quiet"]).assert().success();
+        scenetool()
+            .arg("render")
+            .arg(&scene)
+            .arg("-o")
+            .arg(&out)
+            .args(["--width", "16", "--quiet"])
+            .assert()
+            .success();
         assert!(out.metadata().unwrap().len() > 16 * 12 * 3 * 2);
     }
     let pfm = scenetool::render::film::read_pfm(&std::fs::read(dir.path().join("a.pfm")).unwrap()).unwrap();
@@ -443,14 +471,28 @@ fn command_writes_exr_and_pfm() {
 fn command_refuses_bad_input_with_status_2_and_lint_errors_with_1() {
     let dir = tempfile::tempdir().unwrap();
     let scene = root().join("fixtures/valid/render/sphere.scene");
-    let stderr = |a: &assert_cmd::assert::Assert| String::from_utf8_lossy(&a.get_output().stderr).into_owned();
+    let stderr =
+        |a: &assert_cmd::assert::Assert| String::from_utf8_lossy(&a.get_output().stderr).into_owned();
     let a = scenetool().args(["render", "no/such.scene"]).assert().code(2);
     assert!(stderr(&a).contains("no/such.scene"));
-    let a = scenetool().arg("render").arg(&scene).args(["--width", "0"]).arg("-o").arg(dir.path().join("x.png")).assert().code(2);
+    let a = scenetool()
+        .arg("render")
+        .arg(&scene)
+        .args(["--width", "0"])
+        .arg("-o")
+        .arg(dir.path().join("x.png"))
+        .assert()
+        .code(2);
     assert!(stderr(&a).contains("empty"), "{}", stderr(&a));
     let a = scenetool().arg("render").arg(&scene).arg("-o").arg(dir.path().join("x.jpg")).assert().code(2);
     assert!(stderr(&a).contains("extension"));
-    let a = scenetool().arg("render").arg(&scene).arg("-o").arg(dir.path().join("missing/x.png")).assert().code(2);
+    let a = scenetool()
+        .arg("render")
+        .arg(&scene)
+        .arg("-o")
+        .arg(dir.path().join("missing/x.png"))
+        .assert()
+        .code(2);
     assert!(stderr(&a).contains("does not exist"));
     // A radius of -1 is a lint error: not rendered, the diagnostic shown.
     let bad = dir.path().join("bad.scene");

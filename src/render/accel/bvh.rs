@@ -147,6 +147,10 @@ pub const MAX_SAH_DEPTH: u32 = 64;
 pub const STACK_SIZE: usize = 128;
 /// At most this many primitives per leaf.
 pub const MAX_LEAF: usize = 8;
+/// Nodes of at most this many primitives become leaves without evaluating
+/// splits: binning them costs more build time than the slightly better
+/// leaves save in traversal.
+const MIN_SPLIT: usize = 4;
 const BINS: usize = 16;
 /// The cost of a box test relative to one primitive test, for the SAH.
 const TRAVERSAL_COST: f64 = 1.0;
@@ -172,39 +176,39 @@ struct PrimRef<R> {
     index: u32,
 }
 
+/// The bins of one axis.
 #[derive(Clone, Copy)]
 struct Bins<R> {
-    b: [[Aabb<R>; BINS]; 3],
-    n: [[u32; BINS]; 3],
+    b: [Aabb<R>; BINS],
+    n: [u32; BINS],
 }
 
 impl<R: Real> Bins<R> {
     fn new() -> Bins<R> {
-        Bins { b: [[Aabb::EMPTY; BINS]; 3], n: [[0; BINS]; 3] }
+        Bins { b: [Aabb::EMPTY; BINS], n: [0; BINS] }
     }
 
     fn merge(mut self, other: Bins<R>) -> Bins<R> {
-        for a in 0..3 {
-            for k in 0..BINS {
-                self.b[a][k].grow(&other.b[a][k]);
-                self.n[a][k] += other.n[a][k];
-            }
+        for k in 0..BINS {
+            self.b[k].grow(&other.b[k]);
+            self.n[k] += other.n[k];
         }
         self
     }
 }
 
-/// How the centroids map to bins on one node.
+/// How the centroids map to bins on one node, along one axis.
 #[derive(Clone, Copy)]
 struct Binning<R> {
-    cmin: [R; 3],
-    scale: [R; 3],
+    axis: usize,
+    cmin: R,
+    scale: R,
 }
 
 impl<R: Real> Binning<R> {
     #[inline(always)]
-    fn bin(&self, c: &[R; 3], axis: usize) -> usize {
-        let k = fmax((c[axis] - self.cmin[axis]) * self.scale[axis], R::ZERO).to_usize();
+    fn bin(&self, c: &[R; 3]) -> usize {
+        let k = fmax((c[self.axis] - self.cmin) * self.scale, R::ZERO).to_usize();
         k.min(BINS - 1)
     }
 }
@@ -218,7 +222,8 @@ impl<R: Real> Bvh<R> {
         }
         let mut refs: Vec<PrimRef<R>> =
             boxes.par_iter().enumerate().map(|(i, b)| PrimRef { b: *b, index: i as u32 }).collect();
-        let nodes = build_par(&mut refs, 0, 0);
+        let bounds = bounds_of(&refs);
+        let nodes = build_par(&mut refs, bounds, 0, 0);
         let order = refs.par_iter().map(|r| r.index).collect();
         Bvh { nodes, order }
     }
@@ -308,18 +313,13 @@ fn bounds_of<R: Real>(refs: &[PrimRef<R>]) -> (Aabb<R>, Aabb<R>) {
     }
 }
 
-fn bin_all<R: Real>(refs: &[PrimRef<R>], binning: &Binning<R>, axes: [bool; 3]) -> Bins<R> {
+fn bin_all<R: Real>(refs: &[PrimRef<R>], binning: &Binning<R>) -> Bins<R> {
     let one = |refs: &[PrimRef<R>]| {
         let mut bins = Bins::new();
         for r in refs {
-            let c = r.b.centroid2();
-            for a in 0..3 {
-                if axes[a] {
-                    let k = binning.bin(&c, a);
-                    bins.b[a][k].grow(&r.b);
-                    bins.n[a][k] += 1;
-                }
-            }
+            let k = binning.bin(&r.b.centroid2());
+            bins.b[k].grow(&r.b);
+            bins.n[k] += 1;
         }
         bins
     };
@@ -330,83 +330,92 @@ fn bin_all<R: Real>(refs: &[PrimRef<R>], binning: &Binning<R>, axes: [bool; 3]) 
     }
 }
 
-/// Decides how to split `refs` (reordering it): `None` for a leaf, or the
-/// split position and axis. Also returns the node's bounds.
-fn split<R: Real>(refs: &mut [PrimRef<R>], depth: u32) -> (Aabb<R>, Option<(usize, usize)>) {
+/// The bounds of a subset of primitives and of their (doubled) centroids.
+type Bounds<R> = (Aabb<R>, Aabb<R>);
+
+/// A split: the position, the axis, and the bounds of the two sides.
+type Split<R> = Option<(usize, usize, [Bounds<R>; 2])>;
+
+/// Decides how to split `refs` (reordering it), given their bounds: `None`
+/// for a leaf. The partition pass also computes both sides' bounds, so a
+/// child never makes a separate pass for its own.
+fn split<R: Real>(refs: &mut [PrimRef<R>], (bounds, cbounds): Bounds<R>, depth: u32) -> Split<R> {
     let n = refs.len();
-    let (bounds, cbounds) = bounds_of(refs);
-    if n <= 1 {
-        return (bounds, None);
+    if n <= MIN_SPLIT {
+        return None;
     }
     let ext =
         [cbounds.max[0] - cbounds.min[0], cbounds.max[1] - cbounds.min[1], cbounds.max[2] - cbounds.min[2]];
     let widest = (0..3).fold(0, |best, a| if ext[a] > ext[best] { a } else { best });
+    let halves = |refs: &[PrimRef<R>], mid: usize, axis: usize| {
+        let (l, r) = refs.split_at(mid);
+        Some((mid, axis, [bounds_of(l), bounds_of(r)]))
+    };
     let median = |refs: &mut [PrimRef<R>], axis: usize| {
         let mid = n / 2;
         refs.select_nth_unstable_by(mid, |x, y| {
             let (cx, cy) = (x.b.centroid2()[axis], y.b.centroid2()[axis]);
             cx.partial_cmp(&cy).unwrap_or(std::cmp::Ordering::Equal)
         });
-        (bounds, Some((mid, axis)))
+        halves(refs, mid, axis)
     };
     // All centroids in one point (or an empty subset): SAH cannot separate.
     if !(ext[widest] > R::ZERO) {
-        return if n <= MAX_LEAF { (bounds, None) } else { (bounds, Some((n / 2, widest))) };
+        return if n <= MAX_LEAF { None } else { halves(refs, n / 2, widest) };
     }
     if depth >= MAX_SAH_DEPTH {
-        return if n <= MAX_LEAF { (bounds, None) } else { median(refs, widest) };
+        return if n <= MAX_LEAF { None } else { median(refs, widest) };
     }
-    let bins_r = R::from_f64(BINS as f64 * (1.0 - 1e-6));
-    let mut scale = [R::ZERO; 3];
-    let mut axes = [false; 3];
-    for a in 0..3 {
-        if ext[a] > R::ZERO {
-            scale[a] = bins_r / ext[a];
-            axes[a] = true;
-        }
-    }
-    let binning = Binning { cmin: cbounds.min, scale };
-    let bins = bin_all(refs, &binning, axes);
+    // Bin along the widest centroid axis only (as pbrt-v4 does): a third of
+    // the binning work of trying all three, for a tree of nearly the same
+    // quality on meshes.
+    let axis = widest;
+    let scale = R::from_f64(BINS as f64 * (1.0 - 1e-6)) / ext[axis];
+    let binning = Binning { axis, cmin: cbounds.min[axis], scale };
+    let bins = bin_all(refs, &binning);
 
-    // Sweep each axis: cost of splitting after bin k.
-    let mut best = (f64::INFINITY, 0usize, 0usize);
-    for a in 0..3 {
-        if !axes[a] {
-            continue;
-        }
-        let mut right_cost = [0.0f64; BINS];
-        let mut acc = Aabb::EMPTY;
-        let mut count = 0u32;
-        for k in (1..BINS).rev() {
-            acc.grow(&bins.b[a][k]);
-            count += bins.n[a][k];
-            right_cost[k] = acc.half_area().to_f64() * count as f64;
-        }
-        let mut acc = Aabb::EMPTY;
-        let mut count = 0u32;
-        for k in 0..BINS - 1 {
-            acc.grow(&bins.b[a][k]);
-            count += bins.n[a][k];
-            let cost = acc.half_area().to_f64() * count as f64 + right_cost[k + 1];
-            if count > 0 && (count as usize) < n && cost < best.0 {
-                best = (cost, a, k);
-            }
+    // Sweep: cost of splitting after bin k.
+    let mut best = (f64::INFINITY, 0usize);
+    let mut right_cost = [0.0f64; BINS];
+    let mut acc = Aabb::EMPTY;
+    let mut count = 0u32;
+    for k in (1..BINS).rev() {
+        acc.grow(&bins.b[k]);
+        count += bins.n[k];
+        right_cost[k] = acc.half_area().to_f64() * count as f64;
+    }
+    let mut acc = Aabb::EMPTY;
+    let mut count = 0u32;
+    for k in 0..BINS - 1 {
+        acc.grow(&bins.b[k]);
+        count += bins.n[k];
+        let cost = acc.half_area().to_f64() * count as f64 + right_cost[k + 1];
+        if count > 0 && (count as usize) < n && cost < best.0 {
+            best = (cost, k);
         }
     }
     let area = bounds.half_area().to_f64();
-    let (cost, axis, k) = best;
+    let (cost, k) = best;
     if cost == f64::INFINITY {
-        return if n <= MAX_LEAF { (bounds, None) } else { median(refs, widest) };
+        return if n <= MAX_LEAF { None } else { median(refs, widest) };
     }
     let split_cost = TRAVERSAL_COST + if area > 0.0 { cost / area } else { n as f64 };
     if n <= MAX_LEAF && (n as f64) <= split_cost {
-        return (bounds, None);
+        return None;
     }
-    // Partition in place: bins 0..=k to the left.
+    // Partition in place (bins 0..=k to the left), growing each side's
+    // bounds as its elements are classified (each exactly once).
+    let mut sides = [(Aabb::EMPTY, Aabb::EMPTY), (Aabb::EMPTY, Aabb::EMPTY)];
     let mut i = 0;
     let mut j = n;
     while i < j {
-        if binning.bin(&refs[i].b.centroid2(), axis) <= k {
+        let c = refs[i].b.centroid2();
+        let side = (binning.bin(&c) > k) as usize;
+        sides[side].0.grow(&refs[i].b);
+        if !refs[i].b.is_empty() {
+            sides[side].1.grow_point(c);
+        }
+        if side == 0 {
             i += 1;
         } else {
             j -= 1;
@@ -416,39 +425,43 @@ fn split<R: Real>(refs: &mut [PrimRef<R>], depth: u32) -> (Aabb<R>, Option<(usiz
     if i == 0 || i == n {
         return median(refs, axis);
     }
-    (bounds, Some((i, axis)))
+    Some((i, axis, sides))
 }
 
-fn build_seq<R: Real>(refs: &mut [PrimRef<R>], base: usize, depth: u32, nodes: &mut Vec<Node<R>>) {
-    let (bounds, split) = split(refs, depth);
+fn build_seq<R: Real>(
+    refs: &mut [PrimRef<R>],
+    bounds: Bounds<R>,
+    base: usize,
+    depth: u32,
+    nodes: &mut Vec<Node<R>>,
+) {
     let me = nodes.len();
-    nodes.push(Node::leaf(&bounds, base, refs.len()));
-    if let Some((mid, axis)) = split {
+    nodes.push(Node::leaf(&bounds.0, base, refs.len()));
+    if let Some((mid, axis, [lb, rb])) = split(refs, bounds, depth) {
         let (left, right) = refs.split_at_mut(mid);
-        build_seq(left, base, depth + 1, nodes);
+        build_seq(left, lb, base, depth + 1, nodes);
         let second = nodes.len();
-        build_seq(right, base + mid, depth + 1, nodes);
-        nodes[me] = Node::interior(&bounds, second, axis);
+        build_seq(right, rb, base + mid, depth + 1, nodes);
+        nodes[me] = Node::interior(&bounds.0, second, axis);
     }
 }
 
-fn build_par<R: Real>(refs: &mut [PrimRef<R>], base: usize, depth: u32) -> Vec<Node<R>> {
+fn build_par<R: Real>(refs: &mut [PrimRef<R>], bounds: Bounds<R>, base: usize, depth: u32) -> Vec<Node<R>> {
     let n = refs.len();
     if n < PAR_SUBTREE {
         let mut nodes = Vec::with_capacity(n);
-        build_seq(refs, base, depth, &mut nodes);
+        build_seq(refs, bounds, base, depth, &mut nodes);
         return nodes;
     }
-    let (bounds, split) = split(refs, depth);
-    let Some((mid, axis)) = split else {
-        return vec![Node::leaf(&bounds, base, n)];
+    let Some((mid, axis, [lb, rb])) = split(refs, bounds, depth) else {
+        return vec![Node::leaf(&bounds.0, base, n)];
     };
     let (left, right) = refs.split_at_mut(mid);
     let (lv, rv) =
-        rayon::join(|| build_par(left, base, depth + 1), || build_par(right, base + mid, depth + 1));
+        rayon::join(|| build_par(left, lb, base, depth + 1), || build_par(right, rb, base + mid, depth + 1));
     let second = 1 + lv.len();
     let mut nodes = Vec::with_capacity(1 + lv.len() + rv.len());
-    nodes.push(Node::interior(&bounds, second, axis));
+    nodes.push(Node::interior(&bounds.0, second, axis));
     let shift = |mut node: Node<R>, by: usize| {
         if node.count == 0 {
             node.offset += by as u32;

@@ -1,0 +1,205 @@
+//! Renderer benchmarks (criterion):
+//!
+//! - `render/showcase_640x480`: the built-in showcase, whole render;
+//! - `render/spheres_10k_640x480`: 10,000 spheres on a plane, whole render;
+//! - `render/torus_1m_640x480`: the 1,000,000-triangle bumpy torus of
+//!   `../shared/bench/embree/gen_mesh.py` (same formula, generated here),
+//!   whole render (primary + shadow rays), BVH prebuilt;
+//! - `bvh/build_1m`: building the polyhedron BVH over those triangles;
+//! - `primary/torus_1m_{1,2}_threads`: primary rays only, through pixel
+//!   centres, with rtbench's camera (the same rays as Embree's
+//!   `rtcIntersect1` mode), so the Mrays/s compare directly with
+//!   `/tmp/rtbench /tmp/m/mesh_1m.bin --threads 1,2`.
+//!
+//! Run: `cargo bench --bench render` (one group: `cargo bench --bench render -- primary`).
+//! The figures and the commands are recorded in `docs/performance.md`.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use glam::DVec3;
+use rayon::prelude::*;
+use scenetool::render::geometry::Mesh;
+use scenetool::render::ray::Ray;
+use scenetool::render::world::{Scratch, World};
+use scenetool::render::{RenderSettings, render, trace_image};
+use scenetool::scene::{Effects, Light, Material, Object, Polyhedron, SampleCounts, Scene, Shape, Viewport};
+use std::time::Duration;
+
+/// gen_mesh.py's torus: ring in the x/y plane, R = 1, r = 0.35 modulated by
+/// 1 + 0.12 sin(7u) sin(5v); vertices rounded to f32 as the script does.
+fn torus(nu: usize, nv: usize) -> Polyhedron {
+    let (big, small) = (1.0f64, 0.35f64);
+    let mut vertices = Vec::with_capacity(nu * nv);
+    for i in 0..nu {
+        let u = 2.0 * std::f64::consts::PI * i as f64 / nu as f64;
+        for j in 0..nv {
+            let v = 2.0 * std::f64::consts::PI * j as f64 / nv as f64;
+            let rr = small * (1.0 + 0.12 * (7.0 * u).sin() * (5.0 * v).sin());
+            let p = DVec3::new((big + rr * v.cos()) * u.cos(), (big + rr * v.cos()) * u.sin(), rr * v.sin());
+            vertices.push(p.as_vec3().as_dvec3());
+        }
+    }
+    let mut faces = Vec::with_capacity(2 * nu * nv);
+    for i in 0..nu {
+        let i1 = (i + 1) % nu;
+        for j in 0..nv {
+            let j1 = (j + 1) % nv;
+            let (a, b, c, d) = (i * nv + j, i1 * nv + j, i1 * nv + j1, i * nv + j1);
+            faces.push([a as u32, b as u32, c as u32]);
+            faces.push([a as u32, c as u32, d as u32]);
+        }
+    }
+    Polyhedron { vertices, faces }
+}
+
+// rtbench's camera (POV-Ray convention).
+const LOC: DVec3 = DVec3::new(0.0, -2.6, -3.9);
+const DIR: DVec3 = DVec3::new(0.0, 0.887520, 1.331280);
+const RIGHT: DVec3 = DVec3::new(1.333333, 0.0, 0.0);
+const UP: DVec3 = DVec3::new(0.0, 0.832050, -0.554700);
+const LIGHT: DVec3 = DVec3::new(3.0, -5.0, -4.0);
+const W: u32 = 640;
+const H: u32 = 480;
+
+fn rtbench_ray(x: u32, y: u32) -> Ray {
+    let u = (x as f64 + 0.5) / W as f64 - 0.5;
+    let v = 0.5 - (y as f64 + 0.5) / H as f64;
+    Ray::new(LOC, (DIR + u * RIGHT + v * UP).normalize())
+}
+
+/// The same view as a scene viewport (VCS is right-handed, so the image is
+/// the mirror of rtbench's: the same work, not the same pixels).
+fn torus_scene(mesh: Polyhedron) -> Scene {
+    let viewport = Viewport {
+        height: UP.length(),
+        width: RIGHT.length(),
+        up: UP,
+        vpn: -DIR,
+        eye_vcs: DVec3::new(0.0, 0.0, DIR.length()),
+        origin: LOC + DIR,
+    };
+    let material = Material { ks: 0.3, ..Material::default() };
+    scene_with(
+        viewport,
+        vec![Light { intensity: DVec3::ONE, position: LIGHT, radius: None }],
+        vec![Object::new(material, Shape::Polyhedron(mesh))],
+    )
+}
+
+fn scene_with(viewport: Viewport, lights: Vec<Light>, objects: Vec<Object>) -> Scene {
+    let effects = Effects {
+        adaptive_threshold: 0.01,
+        antialias: false,
+        antialias_jitter: false,
+        depth_of_field: false,
+        depth_of_field_jitter: false,
+        aperture: 0.0,
+        focal_length: 0.0,
+        focus_distance: 0.0,
+        octree: false,
+        octree_max_per_leaf: 1,
+        soft_shadows: false,
+        soft_shadows_jitter: false,
+        blurred_reflection: false,
+        blurred_reflection_jitter: false,
+        blurred_refraction: false,
+        blurred_refraction_jitter: false,
+        samples: SampleCounts::default(),
+    };
+    Scene { viewport, effects, background: DVec3::splat(0.1), ambient: DVec3::splat(0.2), lights, objects }
+}
+
+/// 100 x 100 spheres on a plane, some of them mirrors.
+fn spheres_scene() -> Scene {
+    let mut objects = vec![Object::new(
+        Material { kd: 0.8, ks: 0.0, ..Material::default() },
+        Shape::Plane { point: DVec3::ZERO, normal: DVec3::Y },
+    )];
+    for i in 0..100 {
+        for j in 0..100 {
+            let c = DVec3::new(i as f64 - 49.5, 0.4, -(j as f64));
+            let reflective = (i * 7 + j * 3) % 5 == 0;
+            let color = DVec3::new((i % 3) as f64 / 2.0, (j % 4) as f64 / 3.0, 0.6);
+            objects.push(Object::new(
+                Material { reflective, ks: if reflective { 0.6 } else { 0.2 }, color, ..Material::default() },
+                Shape::Sphere { center: c, radius: 0.4 },
+            ));
+        }
+    }
+    let viewport = Viewport {
+        height: 3.0,
+        width: 4.0,
+        up: DVec3::Y,
+        vpn: DVec3::new(0.0, 0.35, 1.0),
+        eye_vcs: DVec3::new(0.0, 0.0, 4.0),
+        origin: DVec3::new(0.0, 2.0, 6.0),
+    };
+    let lights = vec![
+        Light { intensity: DVec3::splat(0.8), position: DVec3::new(-20.0, 30.0, 20.0), radius: None },
+        Light { intensity: DVec3::splat(0.3), position: DVec3::new(30.0, 10.0, 0.0), radius: None },
+    ];
+    scene_with(viewport, lights, objects)
+}
+
+fn showcase() -> Scene {
+    let text = include_str!("../fixtures/showcase.scene");
+    scenetool::syntax::parse_str(text).scene.expect("the showcase parses")
+}
+
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap()
+}
+
+/// One frame of rtbench's primary rays; returns the hit count (checksum).
+fn primary_frame(world: &World) -> u64 {
+    (0..H)
+        .into_par_iter()
+        .map_init(Scratch::default, |scratch, y| {
+            (0..W)
+                .filter(|&x| world.intersect(&rtbench_ray(x, y), 0.0, f64::INFINITY, scratch).is_some())
+                .count() as u64
+        })
+        .sum()
+}
+
+fn benches(c: &mut Criterion) {
+    let mut g = c.benchmark_group("render");
+    g.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(8));
+    g.throughput(Throughput::Elements((W * H) as u64));
+    let scene = showcase();
+    let (settings, _) = RenderSettings::for_scene(&scene, Some(W), Some(H)).unwrap();
+    g.bench_function("showcase_640x480", |b| b.iter(|| render(&scene, &settings, &|_| {}).unwrap()));
+    let scene = spheres_scene();
+    let (settings, _) = RenderSettings::for_scene(&scene, Some(W), Some(H)).unwrap();
+    g.bench_function("spheres_10k_640x480", |b| b.iter(|| render(&scene, &settings, &|_| {}).unwrap()));
+    let scene = torus_scene(torus(1000, 500));
+    let (settings, _) = RenderSettings::for_scene(&scene, Some(W), Some(H)).unwrap();
+    let world = World::build(&scene).unwrap();
+    g.bench_function("torus_1m_640x480", |b| b.iter(|| trace_image(&world, &settings, &|_| {})));
+    g.finish();
+
+    let mesh = torus(1000, 500);
+    let mut g = c.benchmark_group("bvh");
+    g.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(8));
+    g.throughput(Throughput::Elements(mesh.faces.len() as u64));
+    for threads in [1, 2] {
+        let p = pool(threads);
+        g.bench_function(format!("build_1m_{threads}_threads"), |b| {
+            b.iter(|| p.install(|| Mesh::new(&mesh)))
+        });
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("primary");
+    g.sample_size(20).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(6));
+    g.throughput(Throughput::Elements((W * H) as u64));
+    for threads in [1, 2] {
+        let p = pool(threads);
+        g.bench_function(format!("torus_1m_{threads}_threads"), |b| {
+            b.iter(|| p.install(|| primary_frame(&world)))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(render_benches, benches);
+criterion_main!(render_benches);

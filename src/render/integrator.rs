@@ -44,8 +44,10 @@ pub struct Counters {
     pub cut_by_depth: u64,
 }
 
-impl Counters {
-    pub fn add(mut self, o: Counters) -> Counters {
+impl std::ops::Add for Counters {
+    type Output = Counters;
+
+    fn add(mut self, o: Counters) -> Counters {
         self.primary += o.primary;
         self.shadow += o.shadow;
         self.reflected += o.reflected;
@@ -137,7 +139,7 @@ impl Tracer<'_> {
         for light in &w.lights {
             let to = light.position - s.p;
             let dist = to.length();
-            if !(dist > 0.0) {
+            if dist.is_nan() || dist <= 0.0 {
                 continue;
             }
             let l = to / dist;

@@ -48,7 +48,7 @@ where
             totals
         })
         .reduce(Totals::default, |a, b| Totals {
-            counters: a.counters.add(b.counters),
+            counters: a.counters + b.counters,
             nonfinite: a.nonfinite + b.nonfinite,
         })
 }

@@ -16,6 +16,9 @@
 //! levels, over the binning passes; the result does not depend on the
 //! number of threads (every decision depends only on the data).
 
+// Axis loops index several arrays in step; iterators would hide that.
+#![allow(clippy::needless_range_loop)]
+
 use super::{Real, fmax, fmin};
 use rayon::prelude::*;
 
@@ -360,7 +363,7 @@ fn split<R: Real>(refs: &mut [PrimRef<R>], (bounds, cbounds): Bounds<R>, depth: 
         halves(refs, mid, axis)
     };
     // All centroids in one point (or an empty subset): SAH cannot separate.
-    if !(ext[widest] > R::ZERO) {
+    if ext[widest].partial_cmp(&R::ZERO) != Some(std::cmp::Ordering::Greater) {
         return if n <= MAX_LEAF { None } else { halves(refs, n / 2, widest) };
     }
     if depth >= MAX_SAH_DEPTH {

@@ -80,7 +80,7 @@ pub fn line(q: &[f64; 10], o: DVec3, d: DVec3) -> Inside {
         return if b > 0.0 { Inside::Before(t) } else { Inside::After(t) };
     }
     let disc = b * b - 4.0 * a * c;
-    if !(disc >= 0.0) {
+    if disc.is_nan() || disc < 0.0 {
         return if a < 0.0 { Inside::All } else { Inside::None };
     }
     let qq = -0.5 * (b + disc.sqrt().copysign(b));

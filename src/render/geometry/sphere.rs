@@ -14,7 +14,7 @@ pub fn line(c: DVec3, r: f64, o: DVec3, d: DVec3) -> Option<(f64, f64)> {
     let l = oc - (b / a) * d;
     let ll = l.length();
     let disc = a * (r - ll) * (r + ll);
-    if !(disc >= 0.0) {
+    if disc.is_nan() || disc < 0.0 {
         return None;
     }
     let cc = oc.length_squared() - r * r;

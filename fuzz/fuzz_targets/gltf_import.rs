@@ -1,0 +1,16 @@
+//! glTF / GLB import on arbitrary bytes: an error or a scene that lints
+//! without errors, never a panic or a hang.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+use scenetool::import::{ImportOptions, gltf};
+use std::path::Path;
+
+fuzz_target!(|data: &[u8]| {
+    let name = if data.starts_with(b"glTF") { "/nonexistent/fuzz.glb" } else { "/nonexistent/fuzz.gltf" };
+    let options = ImportOptions::default();
+    if let Ok(import) = gltf::import_slice(Path::new(name), data, &options) {
+        let written = scenetool::export::scene::write_string(&import.scene);
+        let parsed = scenetool::lint::check_source(&written);
+        assert!(!parsed.diagnostics.has_errors(), "imported scene has errors");
+    }
+});

@@ -1,0 +1,16 @@
+//! OBJ import on arbitrary text: an error or a scene that lints without
+//! errors, never a panic.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+use scenetool::import::{ImportOptions, obj};
+use std::path::Path;
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(text) = std::str::from_utf8(data) else { return };
+    let options = ImportOptions::default();
+    if let Ok(import) = obj::import_str(Path::new("/nonexistent/fuzz.obj"), text, &options) {
+        let written = scenetool::export::scene::write_string(&import.scene);
+        let parsed = scenetool::lint::check_source(&written);
+        assert!(!parsed.diagnostics.has_errors(), "imported scene has errors");
+    }
+});

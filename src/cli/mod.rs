@@ -159,6 +159,10 @@ pub struct ConvertArgs {
     /// Import: reverse the winding of every face (for clockwise sources).
     #[arg(long)]
     pub flip_winding: bool,
+    /// glTF export: segments around a sphere's equator (rings are half as
+    /// many); quadrics are sampled on a grid of this many cells per axis.
+    #[arg(long, default_value_t = 48, value_parser = clap::value_parser!(u32).range(3..=4096))]
+    pub tessellation: u32,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]

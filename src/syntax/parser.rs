@@ -319,11 +319,15 @@ impl<'a> Parser<'a> {
         if count.saturating_mul(6) > self.lexer.max_tokens_left() as u64 {
             self.error(
                 "scene::count_too_large",
-                format!("{count} lights need {} more numbers than the file holds", count.saturating_mul(6)),
+                format!(
+                    "{count} lights need {} numbers, more than the rest of the file holds",
+                    count.saturating_mul(6)
+                ),
                 count_span,
                 "light count",
-                None,
+                Some("each light is 6 numbers: intensity RGB and position xyz".into()),
             );
+            self.label_last(self.lexer.end_span(), "the file ends here");
             return Err(Stop);
         }
         let mut lights = Vec::with_capacity(count as usize);
@@ -704,8 +708,9 @@ impl<'a> Parser<'a> {
                 format!("{vertex_count} vertices and {face_count} faces need {needed} numbers, more than the rest of the file holds"),
                 vertex_count_span.to(face_count_span),
                 "counts",
-                None,
+                Some("a polyhedron is V F, then 3 numbers per vertex and 3 indices per face".into()),
             );
+            self.label_last(self.lexer.end_span(), "the file ends here");
             return Err(Stop);
         }
         let vertices_start = self.peek_span();
@@ -881,11 +886,11 @@ impl<'a> Parser<'a> {
         if kind == ValueKind::Text {
             return match value.strip_prefix('"').and_then(|v| v.strip_suffix('"')) {
                 Some(text) if value.len() >= 2 => Some(AttributeValue::Text(text.to_string())),
-                _ => bad(self, format!("found `{value}`")),
+                _ => bad(self, format!("found `{}`", truncate(value))),
             };
         }
         if !super::token::is_number(value) {
-            return bad(self, format!("found `{value}`"));
+            return bad(self, format!("found `{}`", truncate(value)));
         }
         let number: f64 = value.parse().unwrap_or(f64::NAN);
         let ok = match kind {
@@ -894,7 +899,11 @@ impl<'a> Parser<'a> {
             ValueKind::Count => is_integer_text(value) && number >= 1.0 && number <= u32::MAX as f64,
             ValueKind::Text => unreachable!(),
         };
-        if ok { Some(AttributeValue::Number(number)) } else { bad(self, format!("found {value}")) }
+        if ok {
+            Some(AttributeValue::Number(number))
+        } else {
+            bad(self, format!("found {}", truncate(value)))
+        }
     }
 
     // ----- Numbers -------------------------------------------------------
@@ -906,7 +915,7 @@ impl<'a> Parser<'a> {
         if !value.is_finite() {
             self.error(
                 "scene::non_finite",
-                format!("{text} is too large to be a finite number"),
+                format!("{} is too large to be a finite number", truncate(text)),
                 token.span,
                 what,
                 Some(format!("this is {what} of {}", ctx.element)),
@@ -961,7 +970,7 @@ impl<'a> Parser<'a> {
                 };
                 self.error(
                     "scene::flag",
-                    format!("{what} must be 0 or 1, found {text}"),
+                    format!("{what} must be 0 or 1, found {}", truncate(text)),
                     token.span,
                     what,
                     Some(help),
@@ -982,7 +991,7 @@ impl<'a> Parser<'a> {
         if value.fract() == 0.0 && value >= 0.0 && value < u64::MAX as f64 {
             self.error(
                 "scene::integer",
-                format!("{what} must be an integer, found {text}"),
+                format!("{what} must be an integer, found {}", truncate(text)),
                 token.span,
                 what,
                 Some(format!("write `{}` without a fraction or exponent", value as u64)),
@@ -991,7 +1000,7 @@ impl<'a> Parser<'a> {
         }
         self.error(
             "scene::integer",
-            format!("{what} must be a non-negative integer, found {text}"),
+            format!("{what} must be a non-negative integer, found {}", truncate(text)),
             token.span,
             what,
             Some(format!("this is {what} of {}", ctx.element)),

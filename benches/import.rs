@@ -44,8 +44,12 @@ fn bench(c: &mut Criterion) {
     let out = dir.path().join("grid.scene");
     let options = ImportOptions { scene_dir: Some(dir.path().to_path_buf()), ..ImportOptions::default() };
     // The same options the importer gives tobj.
-    let tobj_options =
-        tobj::LoadOptions { single_index: false, triangulate: false, ignore_points: true, ignore_lines: true };
+    let tobj_options = tobj::LoadOptions {
+        single_index: false,
+        triangulate: false,
+        ignore_points: true,
+        ignore_lines: true,
+    };
 
     let mut group = c.benchmark_group("import_obj_1m_triangles");
     group.sample_size(10);

@@ -801,3 +801,46 @@ fn cli_reports_import_errors() {
     assert!(stderr.contains("KHR_draco_mesh_compression"), "{stderr}");
     assert!(!dir.path().join("x.scene").exists());
 }
+
+// --------------------------------------------------------- round trip ----
+
+/// Every face's corners in world coordinates, in face order.
+fn world_triangles(scene: &Scene) -> Vec<[DVec3; 3]> {
+    let mut out = Vec::new();
+    for o in &scene.objects {
+        let m = o.transform.unwrap_or(DMat4::IDENTITY);
+        match &o.shape {
+            Shape::Polyhedron(p) => {
+                out.extend(p.faces.iter().map(|f| f.map(|i| m.transform_point3(p.vertices[i as usize]))))
+            }
+            Shape::Triangle { vertices } => out.push(vertices.map(|v| m.transform_point3(v))),
+            _ => {}
+        }
+    }
+    out
+}
+
+fn round_trip(source: &Path) {
+    let first = import_default(source).unwrap();
+    let export = scenetool::export::gltf::export(&first.scene, &Default::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let glb = dir.path().join("round.glb");
+    std::fs::write(&glb, export.to_glb().unwrap()).unwrap();
+    let second = import_default(&glb).unwrap();
+    let (a, b) = (world_triangles(&first.scene), world_triangles(&second.scene));
+    assert_eq!(a.len(), b.len(), "{}: face count", source.display());
+    let scale = a.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs().max_element())).max(1e-30);
+    for (ta, tb) in a.iter().zip(&b) {
+        for (va, vb) in ta.iter().zip(tb) {
+            assert!((*va - *vb).abs().max_element() <= 1e-6 * scale, "{}: {va} -> {vb}", source.display());
+        }
+    }
+}
+
+#[test]
+fn obj_to_scene_to_gltf_to_scene_keeps_positions() {
+    round_trip(&fixtures().join("obj/cube_quads.obj"));
+    round_trip(&fixtures().join("obj/groups.obj"));
+    let Some(assets) = assets() else { return };
+    round_trip(&assets.join("obj/common-3d-test-models/stanford-bunny.obj"));
+}

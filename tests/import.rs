@@ -329,6 +329,15 @@ fn obj_missing_mtl_is_a_warning_and_default_material() {
     assert_eq!(imported.summary.warnings, imported.warnings.len());
 }
 
+#[test]
+fn obj_references_outside_the_folder_are_refused_with_a_warning() {
+    let imported = import_default(&fixtures().join("obj/outside_mtl.obj")).unwrap();
+    let w: Vec<&str> = imported.warnings.iter().map(|d| d.message.as_str()).collect();
+    assert!(imported.warnings.iter().any(|d| d.code == "import::outside_path"), "{w:?}");
+    assert!(w.iter().any(|m| m.contains("--allow-outside-paths")), "{w:?}");
+    assert_eq!(imported.summary.faces, 1);
+}
+
 fn obj_error(name: &str) -> (Option<usize>, String) {
     match import_default(&fixtures().join("obj").join(name)) {
         Err(e @ ImportError::Obj { .. }) => {
@@ -642,6 +651,16 @@ fn gltf_malformed_and_unsupported_files_give_clear_errors() {
 }
 
 #[test]
+fn gltf_bad_stride_is_an_error_and_projective_nodes_are_skipped() {
+    let m = gltf_error_message("short_stride.gltf");
+    assert!(m.contains("byteStride 4 is smaller than one element"), "{m}");
+    let imported = gltf_fixture("projective.gltf").unwrap();
+    assert_eq!(polyhedra(&imported.scene).len(), 1);
+    assert!(imported.warnings.iter().any(|d| d.code == "import::singular_transform"));
+    assert_clean(&imported.scene, "projective");
+}
+
+#[test]
 fn gltf_external_buffers_and_glb() {
     for name in ["external.gltf", "triangle.glb"] {
         let imported = gltf_fixture(name).unwrap();
@@ -785,6 +804,22 @@ fn cli_output_rules_into_and_summary() {
     assert_eq!(merged.background, base.background);
     assert_eq!(merged.viewport, base.viewport);
     assert_eq!(merged.objects.len(), base.objects.len() + 1);
+
+    // A scene with errors is not appended to.
+    let broken = dir.path().join("broken.scene");
+    std::fs::write(&broken, "1 1 0 1 0").unwrap();
+    let out = scenetool()
+        .arg("convert")
+        .arg(&obj)
+        .arg("--into")
+        .arg(&broken)
+        .arg("-o")
+        .arg(dir.path().join("never.scene"))
+        .assert()
+        .code(2);
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(stderr.contains("broken.scene has errors"), "{stderr}");
+    assert!(!dir.path().join("never.scene").exists());
 }
 
 #[test]

@@ -239,7 +239,7 @@ fn walk(
             }
         }
         if let Some(light) = node.light() {
-            let color = DVec3::from_array(light.color().map(f64::from));
+            let color = DVec3::from_array(light.color().map(f64::from)).clamp(DVec3::ZERO, DVec3::ONE);
             let scale = (light.intensity() as f64).clamp(0.0, 1.0);
             let position = world.transform_point3(DVec3::ZERO);
             let name = light.name().map(|n| format!(" {n:?}")).unwrap_or_default();
@@ -271,11 +271,14 @@ fn walk(
         let scale = world.x_axis.truncate().length()
             * world.y_axis.truncate().length()
             * world.z_axis.truncate().length();
-        if !world.is_finite() || det.is_nan() || det.abs() <= 1e-12 * scale {
+        // The format's matrices must be affine and invertible.
+        let affine = world.row(3) == glam::DVec4::W;
+        if !affine || !world.is_finite() || det.is_nan() || det.abs() <= 1e-12 * scale {
             warnings.push(warning(
                 "import::singular_transform",
                 format!(
-                    "{}: node {} has a singular or non-finite transform (zero scale?); its mesh is skipped",
+                    "{}: node {} has a singular, projective or non-finite transform (zero scale?); \
+                     its mesh is skipped",
                     path.display(),
                     node.index()
                 ),

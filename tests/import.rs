@@ -477,7 +477,7 @@ const GLTF_FAILURES: &[(&str, &str)] = &[
     ("AllIndicesOutOfRange.gltf", "out of range"),
     ("RecursiveNodes.gltf", "cycle"),
     ("minimal_accessor_invalid.gltf", "invalid glTF"),
-    ("non_sparse_accessor_without_buffer_view.gltf", ""),
+    ("non_sparse_accessor_without_buffer_view.gltf", "bufferView: Missing data"),
 ];
 
 #[test]

@@ -5,7 +5,7 @@ use libfuzzer_sys::fuzz_target;
 use scenetool::import::{ImportOptions, gltf};
 use std::path::Path;
 
-fuzz_target!(|data: &[u8]| {
+fuzz_target!(init: quiet_panics(), |data: &[u8]| {
     let name = if data.starts_with(b"glTF") { "/nonexistent/fuzz.glb" } else { "/nonexistent/fuzz.gltf" };
     let options = ImportOptions::default();
     if let Ok(import) = gltf::import_slice(Path::new(name), data, &options) {
@@ -14,3 +14,12 @@ fuzz_target!(|data: &[u8]| {
         assert!(!parsed.diagnostics.has_errors(), "imported scene has errors");
     }
 });
+
+/// The importer turns panics inside tobj/gltf into errors with
+/// `catch_unwind` (tobj 4.0.5 overflows on some relative indices in debug
+/// builds). libFuzzer's panic hook would abort before that; a silent hook
+/// lets the importer's recovery run, while a panic that escapes the importer
+/// still aborts in the fuzz_target wrapper and counts as a crash.
+fn quiet_panics() {
+    std::panic::set_hook(Box::new(|_| {}));
+}

@@ -178,9 +178,29 @@ pub struct CrosscheckArgs {
     /// Image width in pixels.
     #[arg(long)]
     pub width: Option<u32>,
-    /// Folder for both renders, the difference and the side-by-side image.
+    /// Folder for both renders, the difference and the side-by-side image
+    /// (default: SCENE's stem + `.crosscheck` in the current folder).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Image height in pixels (default: width * H / W).
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// The POV-Ray executable (default: `povray` on PATH).
+    #[arg(long)]
+    pub povray: Option<PathBuf>,
+    /// Exit 1 when the RMSE (0..1 units) is above this; 0.0178 is 35 dB.
+    #[arg(long, default_value_t = 0.0178)]
+    pub max_rmse: f64,
+    /// Exit 1 when more than this percentage of pixels differ by more than
+    /// 8/255 in some channel.
+    #[arg(long, default_value_t = 1.0)]
+    pub max_bad_pixels: f64,
+    /// Keep the scene's anti-aliasing on both sides (default: off on both).
+    #[arg(long)]
+    pub antialias: bool,
+    /// Worker threads for the built-in tracer (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// How a subcommand ended when it ran to completion.

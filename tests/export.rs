@@ -492,3 +492,47 @@ mod cli {
         scenetool().arg("convert").arg(&input).arg("-o").arg(dir.path().join("a.xyz")).assert().code(2);
     }
 }
+
+/// Export throughput on a 1,000,000-triangle polyhedron (a subdivided
+/// sphere grid). Not part of the default run; the figures in
+/// docs/performance.md come from
+/// `cargo test --test export -- --ignored --nocapture export_throughput`
+/// (the test profile: opt-level 1).
+#[test]
+#[ignore]
+fn export_throughput() {
+    use scenetool::export::gltf::{self, GltfOptions};
+    use std::time::Instant;
+    let n = 500u32; // (n x n quads x 2) x 2 hemispheres-ish = 1,000,000 triangles
+    let mut mesh = scenetool::scene::Polyhedron::default();
+    for j in 0..=n {
+        for i in 0..=(2 * n) {
+            let (theta, phi) = (std::f64::consts::PI * j as f64 / n as f64, std::f64::consts::TAU * i as f64 / (2 * n) as f64);
+            mesh.vertices.push(DVec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin()));
+        }
+    }
+    let row = 2 * n + 1;
+    for j in 0..n {
+        for i in 0..(2 * n) {
+            let (a, b, c, d) = (j * row + i, (j + 1) * row + i, (j + 1) * row + i + 1, j * row + i + 1);
+            mesh.faces.push([a, d, b]);
+            mesh.faces.push([b, d, c]);
+        }
+    }
+    let triangles = mesh.faces.len();
+    let scene = scene(vec![Object::new(matte(DVec3::ONE), Shape::Polyhedron(mesh))]);
+    let t = Instant::now();
+    let (text, _) = pov::write_string(&scene, &PovOptions::default()).unwrap();
+    let pov_time = t.elapsed();
+    let t = Instant::now();
+    let export = gltf::export(&scene, &GltfOptions::default()).unwrap();
+    let glb = export.to_glb().unwrap();
+    let glb_time = t.elapsed();
+    println!(
+        "{triangles} triangles: POV-Ray SDL {:.2} s ({:.1} MB), glb {:.2} s ({:.1} MB)",
+        pov_time.as_secs_f64(),
+        text.len() as f64 / 1e6,
+        glb_time.as_secs_f64(),
+        glb.len() as f64 / 1e6
+    );
+}

@@ -507,7 +507,10 @@ fn export_throughput() {
     let mut mesh = scenetool::scene::Polyhedron::default();
     for j in 0..=n {
         for i in 0..=(2 * n) {
-            let (theta, phi) = (std::f64::consts::PI * j as f64 / n as f64, std::f64::consts::TAU * i as f64 / (2 * n) as f64);
+            let (theta, phi) = (
+                std::f64::consts::PI * j as f64 / n as f64,
+                std::f64::consts::TAU * i as f64 / (2 * n) as f64,
+            );
             mesh.vertices.push(DVec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin()));
         }
     }

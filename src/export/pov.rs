@@ -677,7 +677,10 @@ impl Writer<'_> {
         finish.push_str(" }");
         self.line(depth, &format!("texture {{ {pigment}{normal} {finish} }}"));
         if m.transparent {
-            let text = format!("interior {{ ior {} }}", self.num("refractive index", m.refractive_index)?);
+            // A rectangle or triangle has no inside to refract into: a ray
+            // crosses it unbent (the built-in tracer does the same).
+            let ior = if object.shape.has_interior() { m.refractive_index } else { 1.0 };
+            let text = format!("interior {{ ior {} }}", self.num("refractive index", ior)?);
             self.line(depth, &text);
         }
         Ok(())

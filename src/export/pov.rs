@@ -208,10 +208,10 @@ impl Writer<'_> {
             // POV-Ray's focal surface is the plane through `focal_point`
             // spanned by right and up (tracepixel.cpp scales the unnormalised
             // pixel direction by one factor), i.e. parallel to the view plane
-            // as the format requires, even for an oblique eye. The point on
-            // the central ray at the format's focus plane n = -focus_distance:
-            let ez = vp.eye_vcs.z;
-            let s = (ez + effects.focus_distance) / ez;
+            // as the format requires, even for an oblique eye. The central
+            // ray meets the focus plane (focus_distance beyond the view
+            // plane, away from the eye) at this multiple of `direction`:
+            let s = 1.0 + effects.focus_distance / vp.eye_vcs.z.abs();
             let focal_point = eye + direction * s;
             // POV-Ray samples the lens on a disc of radius aperture/4
             // (radius aperture/2 times grid points within radius 0.5).

@@ -17,7 +17,7 @@ pub enum PovRayError {
     Export(#[from] PovError),
     #[error("cannot run {path}: {source}")]
     Spawn { path: PathBuf, source: std::io::Error },
-    #[error("POV-Ray failed (exit status {status}):\n{stderr}")]
+    #[error("POV-Ray failed ({status}):\n{stderr}")]
     Failed { status: String, stderr: String },
     #[error("cannot read POV-Ray's output {path}: {message}")]
     Output { path: PathBuf, message: String },
@@ -67,8 +67,11 @@ pub fn render(
     job: &PovRender,
 ) -> Result<(RgbImage, String), PovRayError> {
     let (sdl, _warnings) = pov::write_string(scene, options)?;
-    let input = job.work_dir.join(format!("{}.pov", job.name));
-    let output = job.work_dir.join(format!("{}.png", job.name));
+    // Absolute paths: POV-Ray runs in the work folder.
+    let work_dir = job.work_dir.canonicalize()?;
+    let scene_dir = job.scene_dir.canonicalize()?;
+    let input = work_dir.join(format!("{}.pov", job.name));
+    let output = work_dir.join(format!("{}.png", job.name));
     std::fs::write(&input, &sdl)?;
     let mut command = Command::new(job.executable);
     command
@@ -78,8 +81,8 @@ pub fn render(
         // 16 bits per channel: the comparison is not limited by POV-Ray's
         // quantisation.
         .arg("+FN16")
-        .arg(format!("+L{}", job.scene_dir.display()))
-        .current_dir(job.work_dir);
+        .arg(format!("+L{}", scene_dir.display()))
+        .current_dir(&work_dir);
     let result = command
         .output()
         .map_err(|source| PovRayError::Spawn { path: job.executable.to_path_buf(), source })?;

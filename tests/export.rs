@@ -384,10 +384,12 @@ mod cli {
         cmd
     }
 
+    /// fixtures/valid and the cross-check scenes of fixtures/export.
     fn valid_fixtures() -> Vec<PathBuf> {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/valid");
-        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-            .unwrap()
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
+        let mut files: Vec<PathBuf> = ["valid", "export"]
+            .iter()
+            .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
             .map(|e| e.unwrap().path())
             .filter(|p| p.extension().is_some_and(|e| e == "scene"))
             .collect();
@@ -443,6 +445,25 @@ mod cli {
                 } else {
                     let issues = gltf_export::validate_file(path);
                     assert_eq!(issues["numErrors"], 0, "{stem}.{ext}: {issues}");
+                    // Re-import: every exported mesh comes back as one
+                    // polyhedron with all of its triangles.
+                    let (doc, _, _) = ::gltf::import(path).unwrap();
+                    let exported: usize = doc
+                        .meshes()
+                        .flat_map(|m| m.primitives())
+                        .map(|p| p.indices().unwrap().count() / 3)
+                        .sum();
+                    let back = scenetool::import::import_path(path, &Default::default()).unwrap().scene;
+                    let faces: usize = back
+                        .objects
+                        .iter()
+                        .map(|o| match &o.shape {
+                            Shape::Polyhedron(p) => p.faces.len(),
+                            _ => 0,
+                        })
+                        .sum();
+                    assert_eq!(back.objects.len(), doc.meshes().count(), "{stem}.{ext}");
+                    assert_eq!(faces, exported, "{stem}.{ext}");
                 }
             }
         }
@@ -538,4 +559,62 @@ fn export_throughput() {
         glb_time.as_secs_f64(),
         glb.len() as f64 / 1e6
     );
+}
+
+/// glTF export then scenetool's own importer: the polyhedra and triangles
+/// come back with the same faces (corner positions, world space, to f32
+/// precision), and the camera with the same eye and view direction.
+#[test]
+fn gltf_round_trip_through_the_importer_keeps_geometry_and_camera() {
+    use scenetool::export::gltf::{self, GltfOptions};
+    use scenetool::import::{ImportOptions, import_path};
+    let mut moved = Object::new(
+        matte(DVec3::ONE),
+        Shape::Polyhedron(box_mesh(DVec3::new(-1.0, -0.5, -0.2), DVec3::new(0.5, 0.6, 0.7))),
+    );
+    moved.transform = Some(skew_matrix());
+    let tri = Object::new(
+        matte(DVec3::ONE),
+        Shape::Triangle {
+            vertices: [DVec3::new(1.0, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0), DVec3::new(1.5, 1.0, 0.0)],
+        },
+    );
+    let original = scene(vec![moved, tri]);
+    let corners = |s: &Scene| -> Vec<[i64; 9]> {
+        let mut out = Vec::new();
+        for o in &s.objects {
+            let m = o.transform.unwrap_or(DMat4::IDENTITY);
+            let faces: Vec<[DVec3; 3]> = match &o.shape {
+                Shape::Polyhedron(p) => {
+                    p.faces.iter().map(|f| f.map(|i| m.transform_point3(p.vertices[i as usize]))).collect()
+                }
+                Shape::Triangle { vertices } => vec![vertices.map(|v| m.transform_point3(v))],
+                other => panic!("unexpected {}", other.type_name()),
+            };
+            for f in faces {
+                // Rotate each face to start at its smallest corner, so the
+                // comparison does not depend on where a face starts.
+                let key = |v: DVec3| {
+                    [(v.x * 1e4).round() as i64, (v.y * 1e4).round() as i64, (v.z * 1e4).round() as i64]
+                };
+                let k = [key(f[0]), key(f[1]), key(f[2])];
+                let start = (0..3).min_by_key(|&i| k[i]).unwrap();
+                let r: Vec<i64> = (0..3).flat_map(|j| k[(start + j) % 3]).collect();
+                out.push(r.try_into().unwrap());
+            }
+        }
+        out.sort();
+        out
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("round.glb");
+    std::fs::write(&path, gltf::export(&original, &GltfOptions::default()).unwrap().to_glb().unwrap())
+        .unwrap();
+    let imported = import_path(&path, &ImportOptions::default()).unwrap().scene;
+    assert_eq!(corners(&imported), corners(&original));
+    let eye = original.viewport.eye_world().unwrap();
+    let back = imported.viewport.eye_world().unwrap();
+    assert!((eye - back).length() < 1e-4, "eye {eye} came back as {back}");
+    let view = |s: &Scene| (s.viewport.origin - s.viewport.eye_world().unwrap()).normalize();
+    assert!(view(&original).dot(view(&imported)) > 0.9999);
 }

@@ -153,7 +153,7 @@ impl Writer<'_> {
         let _ = writeln!(
             self.out,
             "//   povray +Iscene.pov +Oscene.png {}",
-            command_line(scene, 640, 480, true).join(" ")
+            command_line(scene, 640, header_height(scene, 640), true).join(" ")
         );
         self.out.push_str("// Texture files are named relative to the scene file: add +L<its folder>.\n");
         self.out.push('\n');
@@ -238,10 +238,12 @@ impl Writer<'_> {
         let position = self.vec("light position", light.position)?;
         let color = self.vec("light intensity", light.intensity)?;
         let effects = &scene.effects;
-        if effects.soft_shadows {
-            let radius = light.radius.unwrap_or_else(|| {
-                self.options.default_light_radius_fraction * (light.position - scene.viewport.origin).length()
-            });
+        let radius = light.radius.unwrap_or_else(|| {
+            self.options.default_light_radius_fraction * (light.position - scene.viewport.origin).length()
+        });
+        // A light of radius 0 is a point even with soft shadows on (and an
+        // area light with zero axes would not parse).
+        if effects.soft_shadows && radius > 0.0 {
             let samples = effects.samples.shadow.unwrap_or(self.options.default_shadow_samples).max(1);
             // POV-Ray's grid is n x n; `circular` bends it into a disc and
             // `orient` turns the disc to face each lit point, which makes it
@@ -685,6 +687,12 @@ impl Writer<'_> {
         }
         Ok(())
     }
+}
+
+/// The image height matching the window's aspect at `width` pixels.
+fn header_height(scene: &Scene, width: u32) -> u32 {
+    let aspect = scene.viewport.height / scene.viewport.width;
+    if aspect.is_finite() && aspect > 0.0 { ((width as f64 * aspect).round() as u32).max(1) } else { width }
 }
 
 /// A number as POV-Ray reads it: the shortest text that reads back to the

@@ -232,6 +232,12 @@ pub fn kitchen_sink() -> Scene {
         position: DVec3::new(-4.0, 3.0, 2.0),
         radius: Some(0.3),
     });
+    // A zero radius keeps a point light even with soft shadows on.
+    s.lights.push(Light {
+        intensity: DVec3::splat(0.1),
+        position: DVec3::new(0.0, 5.0, 0.0),
+        radius: Some(0.0),
+    });
     s
 }
 

@@ -618,3 +618,50 @@ fn gltf_round_trip_through_the_importer_keeps_geometry_and_camera() {
     let view = |s: &Scene| (s.viewport.origin - s.viewport.eye_world().unwrap()).normalize();
     assert!(view(&original).dot(view(&imported)) > 0.9999);
 }
+
+/// Focal blur keeps the format's plane in focus: a checkered wall differs
+/// least from its pinhole render when it lies on the focus plane (focus
+/// distance beyond the view plane), also with an oblique eye.
+#[test]
+fn pov_focal_plane_is_the_formats() {
+    let dir = tempfile::tempdir().unwrap();
+    let wall = |z: f64| {
+        let material = Material {
+            ka: 1.0,
+            kd: 0.0,
+            ks: 0.0,
+            texture_mapped: true,
+            color: DVec3::ONE,
+            ..Material::default()
+        };
+        let mut o = Object::new(material, Shape::Plane { point: DVec3::new(0.0, 0.0, z), normal: DVec3::Z });
+        o.attributes.texture_scale = Some(16.0);
+        o
+    };
+    for eye in [DVec3::new(0.0, 0.0, 5.0), DVec3::new(1.0, -0.5, 4.0)] {
+        let mut diffs = Vec::new();
+        for (i, wall_z) in [-1.5, -2.0, -2.5].into_iter().enumerate() {
+            let mut s = scene(vec![wall(wall_z)]);
+            s.ambient = DVec3::ONE;
+            s.lights.clear();
+            s.viewport.eye_vcs = eye;
+            let pinhole = render_pov(dir.path(), &format!("pin-{i}"), &sdl(&s), &s, 64, 48);
+            s.effects.depth_of_field = true;
+            // f-number 0.5, focal length 1: a lens 2 units wide, focused 2
+            // units beyond the view plane (z = -2).
+            s.effects.aperture = 0.5;
+            s.effects.focal_length = 1.0;
+            s.effects.focus_distance = 2.0;
+            s.effects.samples.lens = Some(19);
+            let blurred = render_pov(dir.path(), &format!("dof-{i}"), &sdl(&s), &s, 64, 48);
+            diffs.push(mean_abs_diff(&pinhole, &blurred));
+        }
+        println!("eye {eye}: mean differences at z = -1.5, -2, -2.5: {diffs:.2?}");
+        assert!(
+            diffs[1] < diffs[0] && diffs[1] < diffs[2],
+            "eye {eye}: sharpest off the focus plane: {diffs:?}"
+        );
+        // In focus, only POV-Ray's sub-pixel jitter at square edges differs.
+        assert!(diffs[1] < 6.0, "eye {eye}: wall on the focus plane differs by {}", diffs[1]);
+    }
+}

@@ -665,3 +665,63 @@ fn pov_focal_plane_is_the_formats() {
         assert!(diffs[1] < 6.0, "eye {eye}: wall on the focus plane differs by {}", diffs[1]);
     }
 }
+
+/// The lens is as wide as the format says (diameter f / N): the blur disc
+/// of a small sphere far behind the focus plane has the RMS radius thin-lens
+/// geometry predicts. POV-Ray's `aperture` is twice the lens diameter.
+#[test]
+fn pov_lens_diameter_is_the_formats() {
+    use scenetool::crosscheck::povray::{self, PovRender};
+    let dir = tempfile::tempdir().unwrap();
+    let (ez, fd, depth, r) = (5.0, 2.0, 20.0, 0.6);
+    let unlit = Material { ka: 1.0, kd: 0.0, ks: 0.0, color: DVec3::ONE, ..Material::default() };
+    let mut s = scene(vec![sphere(DVec3::new(0.0, 0.0, -depth), r, unlit)]);
+    s.background = DVec3::ZERO;
+    s.ambient = DVec3::ONE;
+    s.lights.clear();
+    s.effects.depth_of_field = true;
+    s.effects.aperture = 0.5;
+    s.effects.focal_length = 1.0;
+    s.effects.focus_distance = fd;
+    s.effects.samples.lens = Some(400);
+    let (w, h) = (128u32, 96u32);
+    let exe = povray::find(None).expect("povray missing");
+    let job = PovRender {
+        executable: &exe,
+        width: w,
+        height: h,
+        antialias: false,
+        scene_dir: dir.path(),
+        work_dir: dir.path(),
+        name: "lens",
+    };
+    let img = povray::render(&s, &PovOptions::default(), &job).unwrap().0;
+    let (mut total, mut sx, mut sy) = (0.0, 0.0, 0.0);
+    for (i, p) in img.pixels.iter().enumerate() {
+        let v = p[0] as f64;
+        total += v;
+        sx += v * (i as u32 % w) as f64;
+        sy += v * (i as u32 / w) as f64;
+    }
+    let (cx, cy) = (sx / total, sy / total);
+    let mut m2 = 0.0;
+    for (i, p) in img.pixels.iter().enumerate() {
+        let (x, y) = ((i as u32 % w) as f64, (i as u32 / w) as f64);
+        m2 += p[0] as f64 * ((x - cx).powi(2) + (y - cy).powi(2));
+    }
+    let rms = (m2 / total).sqrt();
+    // Thin lens at the eye, focused at F = ez + fd: a point at distance P
+    // spreads over D ez (1/F - 1/P) window units; the sphere itself covers
+    // r ez / P. Both are discs; the RMS radius of a disc of radius R is
+    // R / sqrt 2, and of the (convolved) pair sqrt((Rb^2 + Rs^2) / 2).
+    let px_per_unit = w as f64 / s.viewport.width;
+    let lens = s.effects.focal_length / s.effects.aperture;
+    let blur = lens * ez * (1.0 / (ez + fd) - 1.0 / (ez + depth)) / 2.0 * px_per_unit;
+    let own = r * ez / (ez + depth) * px_per_unit;
+    let predicted = ((blur * blur + own * own) / 2.0).sqrt();
+    println!("RMS blur radius {rms:.2} px, predicted {predicted:.2} px");
+    assert!(
+        (rms - predicted).abs() < 0.05 * predicted,
+        "RMS blur radius {rms:.2} px, predicted {predicted:.2} px"
+    );
+}

@@ -329,6 +329,15 @@ fn obj_missing_mtl_is_a_warning_and_default_material() {
     assert_eq!(imported.summary.warnings, imported.warnings.len());
 }
 
+#[test]
+fn obj_references_outside_the_folder_are_refused_with_a_warning() {
+    let imported = import_default(&fixtures().join("obj/outside_mtl.obj")).unwrap();
+    let w: Vec<&str> = imported.warnings.iter().map(|d| d.message.as_str()).collect();
+    assert!(imported.warnings.iter().any(|d| d.code == "import::outside_path"), "{w:?}");
+    assert!(w.iter().any(|m| m.contains("--allow-outside-paths")), "{w:?}");
+    assert_eq!(imported.summary.faces, 1);
+}
+
 fn obj_error(name: &str) -> (Option<usize>, String) {
     match import_default(&fixtures().join("obj").join(name)) {
         Err(e @ ImportError::Obj { .. }) => {
@@ -468,7 +477,7 @@ const GLTF_FAILURES: &[(&str, &str)] = &[
     ("AllIndicesOutOfRange.gltf", "out of range"),
     ("RecursiveNodes.gltf", "cycle"),
     ("minimal_accessor_invalid.gltf", "invalid glTF"),
-    ("non_sparse_accessor_without_buffer_view.gltf", ""),
+    ("non_sparse_accessor_without_buffer_view.gltf", "bufferView: Missing data"),
 ];
 
 #[test]
@@ -642,6 +651,16 @@ fn gltf_malformed_and_unsupported_files_give_clear_errors() {
 }
 
 #[test]
+fn gltf_bad_stride_is_an_error_and_projective_nodes_are_skipped() {
+    let m = gltf_error_message("short_stride.gltf");
+    assert!(m.contains("byteStride 4 is smaller than one element"), "{m}");
+    let imported = gltf_fixture("projective.gltf").unwrap();
+    assert_eq!(polyhedra(&imported.scene).len(), 1);
+    assert!(imported.warnings.iter().any(|d| d.code == "import::singular_transform"));
+    assert_clean(&imported.scene, "projective");
+}
+
+#[test]
 fn gltf_external_buffers_and_glb() {
     for name in ["external.gltf", "triangle.glb"] {
         let imported = gltf_fixture(name).unwrap();
@@ -785,6 +804,22 @@ fn cli_output_rules_into_and_summary() {
     assert_eq!(merged.background, base.background);
     assert_eq!(merged.viewport, base.viewport);
     assert_eq!(merged.objects.len(), base.objects.len() + 1);
+
+    // A scene with errors is not appended to.
+    let broken = dir.path().join("broken.scene");
+    std::fs::write(&broken, "1 1 0 1 0").unwrap();
+    let out = scenetool()
+        .arg("convert")
+        .arg(&obj)
+        .arg("--into")
+        .arg(&broken)
+        .arg("-o")
+        .arg(dir.path().join("never.scene"))
+        .assert()
+        .code(2);
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(stderr.contains("broken.scene has errors"), "{stderr}");
+    assert!(!dir.path().join("never.scene").exists());
 }
 
 #[test]
@@ -800,4 +835,47 @@ fn cli_reports_import_errors() {
     let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
     assert!(stderr.contains("KHR_draco_mesh_compression"), "{stderr}");
     assert!(!dir.path().join("x.scene").exists());
+}
+
+// --------------------------------------------------------- round trip ----
+
+/// Every face's corners in world coordinates, in face order.
+fn world_triangles(scene: &Scene) -> Vec<[DVec3; 3]> {
+    let mut out = Vec::new();
+    for o in &scene.objects {
+        let m = o.transform.unwrap_or(DMat4::IDENTITY);
+        match &o.shape {
+            Shape::Polyhedron(p) => {
+                out.extend(p.faces.iter().map(|f| f.map(|i| m.transform_point3(p.vertices[i as usize]))))
+            }
+            Shape::Triangle { vertices } => out.push(vertices.map(|v| m.transform_point3(v))),
+            _ => {}
+        }
+    }
+    out
+}
+
+fn round_trip(source: &Path) {
+    let first = import_default(source).unwrap();
+    let export = scenetool::export::gltf::export(&first.scene, &Default::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let glb = dir.path().join("round.glb");
+    std::fs::write(&glb, export.to_glb().unwrap()).unwrap();
+    let second = import_default(&glb).unwrap();
+    let (a, b) = (world_triangles(&first.scene), world_triangles(&second.scene));
+    assert_eq!(a.len(), b.len(), "{}: face count", source.display());
+    let scale = a.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs().max_element())).max(1e-30);
+    for (ta, tb) in a.iter().zip(&b) {
+        for (va, vb) in ta.iter().zip(tb) {
+            assert!((*va - *vb).abs().max_element() <= 1e-6 * scale, "{}: {va} -> {vb}", source.display());
+        }
+    }
+}
+
+#[test]
+fn obj_to_scene_to_gltf_to_scene_keeps_positions() {
+    round_trip(&fixtures().join("obj/cube_quads.obj"));
+    round_trip(&fixtures().join("obj/groups.obj"));
+    let Some(assets) = assets() else { return };
+    round_trip(&assets.join("obj/common-3d-test-models/stanford-bunny.obj"));
 }

@@ -384,10 +384,12 @@ mod cli {
         cmd
     }
 
+    /// fixtures/valid and the cross-check scenes of fixtures/export.
     fn valid_fixtures() -> Vec<PathBuf> {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/valid");
-        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-            .unwrap()
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
+        let mut files: Vec<PathBuf> = ["valid", "export"]
+            .iter()
+            .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
             .map(|e| e.unwrap().path())
             .filter(|p| p.extension().is_some_and(|e| e == "scene"))
             .collect();
@@ -443,6 +445,25 @@ mod cli {
                 } else {
                     let issues = gltf_export::validate_file(path);
                     assert_eq!(issues["numErrors"], 0, "{stem}.{ext}: {issues}");
+                    // Re-import: every exported mesh comes back as one
+                    // polyhedron with all of its triangles.
+                    let (doc, _, _) = ::gltf::import(path).unwrap();
+                    let exported: usize = doc
+                        .meshes()
+                        .flat_map(|m| m.primitives())
+                        .map(|p| p.indices().unwrap().count() / 3)
+                        .sum();
+                    let back = scenetool::import::import_path(path, &Default::default()).unwrap().scene;
+                    let faces: usize = back
+                        .objects
+                        .iter()
+                        .map(|o| match &o.shape {
+                            Shape::Polyhedron(p) => p.faces.len(),
+                            _ => 0,
+                        })
+                        .sum();
+                    assert_eq!(back.objects.len(), doc.meshes().count(), "{stem}.{ext}");
+                    assert_eq!(faces, exported, "{stem}.{ext}");
                 }
             }
         }
@@ -491,4 +512,216 @@ mod cli {
         // No extension to go by.
         scenetool().arg("convert").arg(&input).arg("-o").arg(dir.path().join("a.xyz")).assert().code(2);
     }
+}
+
+/// Export throughput on a 1,000,000-triangle polyhedron (a subdivided
+/// sphere grid). Not part of the default run; the figures in
+/// docs/performance.md come from
+/// `cargo test --test export -- --ignored --nocapture export_throughput`
+/// (the test profile: opt-level 1).
+#[test]
+#[ignore]
+fn export_throughput() {
+    use scenetool::export::gltf::{self, GltfOptions};
+    use std::time::Instant;
+    let n = 500u32; // (n x n quads x 2) x 2 hemispheres-ish = 1,000,000 triangles
+    let mut mesh = scenetool::scene::Polyhedron::default();
+    for j in 0..=n {
+        for i in 0..=(2 * n) {
+            let (theta, phi) = (
+                std::f64::consts::PI * j as f64 / n as f64,
+                std::f64::consts::TAU * i as f64 / (2 * n) as f64,
+            );
+            mesh.vertices.push(DVec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin()));
+        }
+    }
+    let row = 2 * n + 1;
+    for j in 0..n {
+        for i in 0..(2 * n) {
+            let (a, b, c, d) = (j * row + i, (j + 1) * row + i, (j + 1) * row + i + 1, j * row + i + 1);
+            mesh.faces.push([a, d, b]);
+            mesh.faces.push([b, d, c]);
+        }
+    }
+    let triangles = mesh.faces.len();
+    let scene = scene(vec![Object::new(matte(DVec3::ONE), Shape::Polyhedron(mesh))]);
+    let t = Instant::now();
+    let (text, _) = pov::write_string(&scene, &PovOptions::default()).unwrap();
+    let pov_time = t.elapsed();
+    let t = Instant::now();
+    let export = gltf::export(&scene, &GltfOptions::default()).unwrap();
+    let glb = export.to_glb().unwrap();
+    let glb_time = t.elapsed();
+    println!(
+        "{triangles} triangles: POV-Ray SDL {:.2} s ({:.1} MB), glb {:.2} s ({:.1} MB)",
+        pov_time.as_secs_f64(),
+        text.len() as f64 / 1e6,
+        glb_time.as_secs_f64(),
+        glb.len() as f64 / 1e6
+    );
+}
+
+/// glTF export then scenetool's own importer: the polyhedra and triangles
+/// come back with the same faces (corner positions, world space, to f32
+/// precision), and the camera with the same eye and view direction.
+#[test]
+fn gltf_round_trip_through_the_importer_keeps_geometry_and_camera() {
+    use scenetool::export::gltf::{self, GltfOptions};
+    use scenetool::import::{ImportOptions, import_path};
+    let mut moved = Object::new(
+        matte(DVec3::ONE),
+        Shape::Polyhedron(box_mesh(DVec3::new(-1.0, -0.5, -0.2), DVec3::new(0.5, 0.6, 0.7))),
+    );
+    moved.transform = Some(skew_matrix());
+    let tri = Object::new(
+        matte(DVec3::ONE),
+        Shape::Triangle {
+            vertices: [DVec3::new(1.0, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0), DVec3::new(1.5, 1.0, 0.0)],
+        },
+    );
+    let original = scene(vec![moved, tri]);
+    let corners = |s: &Scene| -> Vec<[i64; 9]> {
+        let mut out = Vec::new();
+        for o in &s.objects {
+            let m = o.transform.unwrap_or(DMat4::IDENTITY);
+            let faces: Vec<[DVec3; 3]> = match &o.shape {
+                Shape::Polyhedron(p) => {
+                    p.faces.iter().map(|f| f.map(|i| m.transform_point3(p.vertices[i as usize]))).collect()
+                }
+                Shape::Triangle { vertices } => vec![vertices.map(|v| m.transform_point3(v))],
+                other => panic!("unexpected {}", other.type_name()),
+            };
+            for f in faces {
+                // Rotate each face to start at its smallest corner, so the
+                // comparison does not depend on where a face starts.
+                let key = |v: DVec3| {
+                    [(v.x * 1e4).round() as i64, (v.y * 1e4).round() as i64, (v.z * 1e4).round() as i64]
+                };
+                let k = [key(f[0]), key(f[1]), key(f[2])];
+                let start = (0..3).min_by_key(|&i| k[i]).unwrap();
+                let r: Vec<i64> = (0..3).flat_map(|j| k[(start + j) % 3]).collect();
+                out.push(r.try_into().unwrap());
+            }
+        }
+        out.sort();
+        out
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("round.glb");
+    std::fs::write(&path, gltf::export(&original, &GltfOptions::default()).unwrap().to_glb().unwrap())
+        .unwrap();
+    let imported = import_path(&path, &ImportOptions::default()).unwrap().scene;
+    assert_eq!(corners(&imported), corners(&original));
+    let eye = original.viewport.eye_world().unwrap();
+    let back = imported.viewport.eye_world().unwrap();
+    assert!((eye - back).length() < 1e-4, "eye {eye} came back as {back}");
+    let view = |s: &Scene| (s.viewport.origin - s.viewport.eye_world().unwrap()).normalize();
+    assert!(view(&original).dot(view(&imported)) > 0.9999);
+}
+
+/// Focal blur keeps the format's plane in focus: a checkered wall differs
+/// least from its pinhole render when it lies on the focus plane (focus
+/// distance beyond the view plane), also with an oblique eye.
+#[test]
+fn pov_focal_plane_is_the_formats() {
+    let dir = tempfile::tempdir().unwrap();
+    let wall = |z: f64| {
+        let material = Material {
+            ka: 1.0,
+            kd: 0.0,
+            ks: 0.0,
+            texture_mapped: true,
+            color: DVec3::ONE,
+            ..Material::default()
+        };
+        let mut o = Object::new(material, Shape::Plane { point: DVec3::new(0.0, 0.0, z), normal: DVec3::Z });
+        o.attributes.texture_scale = Some(16.0);
+        o
+    };
+    for eye in [DVec3::new(0.0, 0.0, 5.0), DVec3::new(1.0, -0.5, 4.0)] {
+        let mut diffs = Vec::new();
+        for (i, wall_z) in [-1.5, -2.0, -2.5].into_iter().enumerate() {
+            let mut s = scene(vec![wall(wall_z)]);
+            s.ambient = DVec3::ONE;
+            s.lights.clear();
+            s.viewport.eye_vcs = eye;
+            let pinhole = render_pov(dir.path(), &format!("pin-{i}"), &sdl(&s), &s, 64, 48);
+            s.effects.depth_of_field = true;
+            // f-number 0.5, focal length 1: a lens 2 units wide, focused 2
+            // units beyond the view plane (z = -2).
+            s.effects.aperture = 0.5;
+            s.effects.focal_length = 1.0;
+            s.effects.focus_distance = 2.0;
+            s.effects.samples.lens = Some(19);
+            let blurred = render_pov(dir.path(), &format!("dof-{i}"), &sdl(&s), &s, 64, 48);
+            diffs.push(mean_abs_diff(&pinhole, &blurred));
+        }
+        println!("eye {eye}: mean differences at z = -1.5, -2, -2.5: {diffs:.2?}");
+        assert!(
+            diffs[1] < diffs[0] && diffs[1] < diffs[2],
+            "eye {eye}: sharpest off the focus plane: {diffs:?}"
+        );
+        // In focus, only POV-Ray's sub-pixel jitter at square edges differs.
+        assert!(diffs[1] < 6.0, "eye {eye}: wall on the focus plane differs by {}", diffs[1]);
+    }
+}
+
+/// The lens is as wide as the format says (diameter f / N): the blur disc
+/// of a small sphere far behind the focus plane has the RMS radius thin-lens
+/// geometry predicts. POV-Ray's `aperture` is twice the lens diameter.
+#[test]
+fn pov_lens_diameter_is_the_formats() {
+    use scenetool::crosscheck::povray::{self, PovRender};
+    let dir = tempfile::tempdir().unwrap();
+    let (ez, fd, depth, r) = (5.0, 2.0, 20.0, 0.6);
+    let unlit = Material { ka: 1.0, kd: 0.0, ks: 0.0, color: DVec3::ONE, ..Material::default() };
+    let mut s = scene(vec![sphere(DVec3::new(0.0, 0.0, -depth), r, unlit)]);
+    s.background = DVec3::ZERO;
+    s.ambient = DVec3::ONE;
+    s.lights.clear();
+    s.effects.depth_of_field = true;
+    s.effects.aperture = 0.5;
+    s.effects.focal_length = 1.0;
+    s.effects.focus_distance = fd;
+    s.effects.samples.lens = Some(400);
+    let (w, h) = (128u32, 96u32);
+    let exe = povray::find(None).expect("povray missing");
+    let job = PovRender {
+        executable: &exe,
+        width: w,
+        height: h,
+        antialias: false,
+        scene_dir: dir.path(),
+        work_dir: dir.path(),
+        name: "lens",
+    };
+    let img = povray::render(&s, &PovOptions::default(), &job).unwrap().0;
+    let (mut total, mut sx, mut sy) = (0.0, 0.0, 0.0);
+    for (i, p) in img.pixels.iter().enumerate() {
+        let v = p[0] as f64;
+        total += v;
+        sx += v * (i as u32 % w) as f64;
+        sy += v * (i as u32 / w) as f64;
+    }
+    let (cx, cy) = (sx / total, sy / total);
+    let mut m2 = 0.0;
+    for (i, p) in img.pixels.iter().enumerate() {
+        let (x, y) = ((i as u32 % w) as f64, (i as u32 / w) as f64);
+        m2 += p[0] as f64 * ((x - cx).powi(2) + (y - cy).powi(2));
+    }
+    let rms = (m2 / total).sqrt();
+    // Thin lens at the eye, focused at F = ez + fd: a point at distance P
+    // spreads over D ez (1/F - 1/P) window units; the sphere itself covers
+    // r ez / P. Both are discs; the RMS radius of a disc of radius R is
+    // R / sqrt 2, and of the (convolved) pair sqrt((Rb^2 + Rs^2) / 2).
+    let px_per_unit = w as f64 / s.viewport.width;
+    let lens = s.effects.focal_length / s.effects.aperture;
+    let blur = lens * ez * (1.0 / (ez + fd) - 1.0 / (ez + depth)) / 2.0 * px_per_unit;
+    let own = r * ez / (ez + depth) * px_per_unit;
+    let predicted = ((blur * blur + own * own) / 2.0).sqrt();
+    println!("RMS blur radius {rms:.2} px, predicted {predicted:.2} px");
+    assert!(
+        (rms - predicted).abs() < 0.05 * predicted,
+        "RMS blur radius {rms:.2} px, predicted {predicted:.2} px"
+    );
 }

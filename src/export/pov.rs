@@ -153,7 +153,7 @@ impl Writer<'_> {
         let _ = writeln!(
             self.out,
             "//   povray +Iscene.pov +Oscene.png {}",
-            command_line(scene, 640, 480, true).join(" ")
+            command_line(scene, 640, header_height(scene, 640), true).join(" ")
         );
         self.out.push_str("// Texture files are named relative to the scene file: add +L<its folder>.\n");
         self.out.push('\n');
@@ -208,10 +208,10 @@ impl Writer<'_> {
             // POV-Ray's focal surface is the plane through `focal_point`
             // spanned by right and up (tracepixel.cpp scales the unnormalised
             // pixel direction by one factor), i.e. parallel to the view plane
-            // as the format requires, even for an oblique eye. The point on
-            // the central ray at the format's focus plane n = -focus_distance:
-            let ez = vp.eye_vcs.z;
-            let s = (ez + effects.focus_distance) / ez;
+            // as the format requires, even for an oblique eye. The central
+            // ray meets the focus plane (focus_distance beyond the view
+            // plane, away from the eye) at this multiple of `direction`:
+            let s = 1.0 + effects.focus_distance / vp.eye_vcs.z.abs();
             let focal_point = eye + direction * s;
             // POV-Ray samples the lens on a disc of radius aperture/4
             // (radius aperture/2 times grid points within radius 0.5).
@@ -238,10 +238,12 @@ impl Writer<'_> {
         let position = self.vec("light position", light.position)?;
         let color = self.vec("light intensity", light.intensity)?;
         let effects = &scene.effects;
-        if effects.soft_shadows {
-            let radius = light.radius.unwrap_or_else(|| {
-                self.options.default_light_radius_fraction * (light.position - scene.viewport.origin).length()
-            });
+        let radius = light.radius.unwrap_or_else(|| {
+            self.options.default_light_radius_fraction * (light.position - scene.viewport.origin).length()
+        });
+        // A light of radius 0 is a point even with soft shadows on (and an
+        // area light with zero axes would not parse).
+        if effects.soft_shadows && radius > 0.0 {
             let samples = effects.samples.shadow.unwrap_or(self.options.default_shadow_samples).max(1);
             // POV-Ray's grid is n x n; `circular` bends it into a disc and
             // `orient` turns the disc to face each lit point, which makes it
@@ -677,11 +679,20 @@ impl Writer<'_> {
         finish.push_str(" }");
         self.line(depth, &format!("texture {{ {pigment}{normal} {finish} }}"));
         if m.transparent {
-            let text = format!("interior {{ ior {} }}", self.num("refractive index", m.refractive_index)?);
+            // A rectangle or triangle has no inside to refract into: a ray
+            // crosses it unbent (the built-in tracer does the same).
+            let ior = if object.shape.has_interior() { m.refractive_index } else { 1.0 };
+            let text = format!("interior {{ ior {} }}", self.num("refractive index", ior)?);
             self.line(depth, &text);
         }
         Ok(())
     }
+}
+
+/// The image height matching the window's aspect at `width` pixels.
+fn header_height(scene: &Scene, width: u32) -> u32 {
+    let aspect = scene.viewport.height / scene.viewport.width;
+    if aspect.is_finite() && aspect > 0.0 { ((width as f64 * aspect).round() as u32).max(1) } else { width }
 }
 
 /// A number as POV-Ray reads it: the shortest text that reads back to the

@@ -173,7 +173,7 @@ fn benches(c: &mut Criterion) {
     g.bench_function("spheres_10k_640x480", |b| b.iter(|| render(&scene, &settings, &|_| {}).unwrap()));
     let scene = torus_scene(torus(1000, 500));
     let (settings, _) = RenderSettings::for_scene(&scene, Some(W), Some(H)).unwrap();
-    let world = World::build(&scene).unwrap();
+    let world = World::build(&scene, std::path::Path::new(".")).unwrap();
     g.bench_function("torus_1m_640x480", |b| b.iter(|| trace_image(&world, &settings, &|_| {})));
     g.finish();
 

@@ -503,3 +503,138 @@ fn command_refuses_bad_input_with_status_2_and_lint_errors_with_1() {
     assert!(!dir.path().join("bad.png").exists());
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "nothing but bad.scene was written");
 }
+
+// ---------------------------------------------------------------------------
+// Textures and bump maps (docs/format.md 5.1, 5.2)
+
+/// A unit rectangle seen from straight above with the window in its plane,
+/// so pixel (i, j) of an n x n image is the floor point ((i + .5)/n, (j + .5)/n)
+/// = its (u, v). Ambient-only (ka 1, Ia 1): a pixel is exactly the colour C.
+fn textured_rect(attributes: &str) -> String {
+    let vp = "1 1   0 0 -1   0 1 0   0 0 5   0.5 0 0.5";
+    scene_text(
+        vp,
+        1.0,
+        &[],
+        &format!("3   0 0 1 1   1 0 0 0   1 0 0   0.8 0.6 0.4   0 1 0 1 0 {attributes}\n"),
+    )
+}
+
+#[test]
+fn checker_texture_lands_on_its_uv_squares() {
+    let scene = parse(&textured_rect(""));
+    let image = render_with(&scene, 64, Some(64), None);
+    let c = [0.8f32, 0.6, 0.4];
+    for j in 0..64 {
+        for i in 0..64 {
+            let odd = (i / 8 + j / 8) % 2 == 1;
+            let want = if odd { c.map(|x| x * 0.25) } else { c };
+            let got = image.get(i, j);
+            assert!((0..3).all(|k| (got[k] - want[k]).abs() < 1e-6), "({i}, {j}): {got:?} vs {want:?}");
+        }
+    }
+}
+
+#[test]
+fn image_texture_is_sampled_at_texel_centres() {
+    let dir = tempfile::tempdir().unwrap();
+    // 2 x 2: top row red, green; bottom row blue, white.
+    let png = image::RgbImage::from_raw(2, 2, vec![255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255]).unwrap();
+    png.save(dir.path().join("tex.png")).unwrap();
+    let scene = parse(&textured_rect("texture=\"tex.png\""));
+    let (mut settings, _) = RenderSettings::for_scene(&scene, Some(2), Some(2)).unwrap();
+    settings.base_dir = dir.path().to_path_buf();
+    let image = render(&scene, &settings, &|_| {}).unwrap().image;
+    // Pixel rows run along +z = +v; v = 0.25 is the texture's bottom row.
+    assert_eq!(image.get(0, 0), [0.0, 0.0, 1.0]);
+    assert_eq!(image.get(1, 0), [1.0, 1.0, 1.0]);
+    assert_eq!(image.get(0, 1), [1.0, 0.0, 0.0]);
+    assert_eq!(image.get(1, 1), [0.0, 1.0, 0.0]);
+    // A missing file is an error naming it, not a black object.
+    let scene = parse(&textured_rect("texture=\"missing.png\""));
+    let err = render(&scene, &settings, &|_| {}).unwrap_err().to_string();
+    assert!(err.contains("missing.png"), "{err}");
+}
+
+#[test]
+fn bump_map_changes_shading_but_not_the_silhouette() {
+    let body = |bump: u8| {
+        format!(
+            "1   0 0 20 1   0.1 0.8 0.3 0   0 {bump} 0   0.9 0.9 0.9   0 0 0 1   bump_amplitude=0.05 bump_scale=0.3\n"
+        )
+    };
+    let vp = "3 3   0 1 0   0 0 1   0 0 6   0 0 0";
+    let lights = [(1.0, DVec3::new(-3.0, 3.0, 6.0))];
+    let flat = render_with(&parse(&scene_text(vp, 0.2, &lights, &body(0))), 96, Some(96), None);
+    let bumpy = render_with(&parse(&scene_text(vp, 0.2, &lights, &body(1))), 96, Some(96), None);
+    let mask = |im: &Image| im.pixels.iter().map(|p| p.iter().any(|&v| v > 0.0)).collect::<Vec<_>>();
+    assert_eq!(mask(&flat), mask(&bumpy), "the silhouette moved");
+    let changed = flat.pixels.iter().zip(&bumpy.pixels).filter(|(a, b)| (a[0] - b[0]).abs() > 0.02).count();
+    let covered = mask(&flat).iter().filter(|&&m| m).count();
+    assert!(changed > covered / 4, "only {changed} of {covered} pixels changed");
+}
+
+// ---------------------------------------------------------------------------
+// Anti-aliasing
+
+/// A white half-plane x >= 10.3 / 16 seen from above (window in its plane,
+/// 16 x 16 pixels over the unit square): the edge crosses pixel column 10
+/// at 0.3 of its width.
+fn edge_scene() -> Scene {
+    let vp = "1 1   0 0 -1   0 1 0   0 0 5   0.5 0 0.5";
+    let edge = 10.3 / 16.0;
+    parse(&scene_text(vp, 1.0, &[], &format!("3   0 0 1 1   1 0 0 0   0 0 0   1 1 1   {edge} 10 -10 10 0\n")))
+}
+
+fn render_aa(
+    scene: &Scene,
+    n: u32,
+    jitter: bool,
+    mode: scenetool::render::AaMode,
+    threads: Option<usize>,
+) -> scenetool::render::Rendered {
+    let (mut s, _) = RenderSettings::for_scene(scene, Some(16), Some(16)).unwrap();
+    s.aa =
+        scenetool::render::AntiAliasing { samples: n, jitter, mode, ..scenetool::render::AntiAliasing::OFF };
+    s.threads = threads;
+    render(scene, &s, &|_| {}).unwrap()
+}
+
+#[test]
+fn anti_aliasing_ramps_an_edge_over_one_pixel() {
+    use scenetool::render::AaMode;
+    let scene = edge_scene();
+    let off = render_aa(&scene, 1, false, AaMode::Full, None).image;
+    assert_eq!((off.get(9, 5)[0], off.get(10, 5)[0]), (0.0, 1.0), "without AA the edge is a step");
+    // 4 x 4 regular samples in column 10 at x = 10.125, 10.375, ...: three of
+    // four columns of samples lie right of 10.3.
+    let full = render_aa(&scene, 4, false, AaMode::Full, None);
+    for y in 0..16 {
+        assert_eq!(
+            [full.image.get(9, y)[0], full.image.get(10, y)[0], full.image.get(11, y)[0]],
+            [0.0, 0.75, 1.0]
+        );
+    }
+    assert_eq!(full.stats.rays.primary, 16 * 16 * 16);
+    // Adaptive: the same image, refining only the edge column.
+    let adaptive = render_aa(&scene, 4, false, AaMode::Adaptive, None);
+    assert_eq!(adaptive.image, full.image);
+    assert_eq!(adaptive.stats.refined_pixels, 16);
+    assert_eq!(adaptive.stats.rays.primary, 16 * 16 * 4 + 16 * 12);
+}
+
+#[test]
+fn jittered_anti_aliasing_has_the_right_mean_and_is_seeded() {
+    use scenetool::render::AaMode;
+    let scene = edge_scene();
+    let a = render_aa(&scene, 8, true, AaMode::Full, Some(1)).image;
+    let b = render_aa(&scene, 8, true, AaMode::Full, Some(3)).image;
+    assert_eq!(a, b, "jitter must not depend on the thread count");
+    let column: Vec<f32> = (0..16).map(|y| a.get(10, y)[0]).collect();
+    let mean = column.iter().sum::<f32>() / 16.0;
+    assert!((mean - 0.7).abs() < 0.03, "mean coverage {mean}, true 0.7");
+    // Jitter gives per-pixel variation (noise), regular strata do not.
+    assert!(column.iter().any(|&v| v != column[0]));
+    let regular = render_aa(&scene, 8, false, AaMode::Full, None).image;
+    assert!((0..16).all(|y| regular.get(10, y)[0] == regular.get(10, 0)[0]));
+}

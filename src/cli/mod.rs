@@ -111,6 +111,27 @@ pub struct RenderArgs {
     /// Print ray counts, phase times and the NaN/Inf sample count.
     #[arg(long)]
     pub stats: bool,
+    /// Anti-aliasing: n for n x n samples per pixel (1 = off); overrides the
+    /// scene's AA flag and `aa_samples=`.
+    #[arg(long, value_name = "N")]
+    pub aa_samples: Option<u32>,
+    /// Adaptive anti-aliasing refines a pixel when its corner samples differ
+    /// by more than this (linear units) in some channel.
+    #[arg(long, value_name = "T", default_value_t = 0.02)]
+    pub aa_threshold: f64,
+    /// `adaptive`: four corner samples, the rest only where they disagree;
+    /// `full`: all n x n everywhere.
+    #[arg(long, value_enum, default_value_t = AaModeArg::Adaptive)]
+    pub aa_mode: AaModeArg,
+    /// Seed of every random sample (jitter); same seed, same image.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum AaModeArg {
+    Adaptive,
+    Full,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]

@@ -74,6 +74,18 @@ pub fn run(args: RenderArgs) -> Result<Outcome, Failure> {
         settings.max_depth = depth;
     }
     settings.base_dir = base_dir;
+    if let Some(n) = args.aa_samples {
+        settings.aa.samples = n;
+    }
+    if args.aa_threshold.is_nan() || args.aa_threshold < 0.0 {
+        return Err(miette::miette!(code = "render::settings", "--aa-threshold must be a number >= 0"));
+    }
+    settings.aa.threshold = args.aa_threshold;
+    settings.aa.mode = match args.aa_mode {
+        super::AaModeArg::Adaptive => scenetool::render::AaMode::Adaptive,
+        super::AaModeArg::Full => scenetool::render::AaMode::Full,
+    };
+    settings.seed = args.seed;
     settings.validate().map_err(settings_error)?;
     if !args.quiet {
         for warning in &warnings {
@@ -166,5 +178,16 @@ fn print_stats(r: &Rendered, s: &RenderSettings, threshold: f64, parse: Duration
         ms(st.trace_time),
         ms(write)
     );
+    if s.aa.samples > 1 {
+        let pixels = s.width as u64 * s.height as u64;
+        println!(
+            "anti-aliasing: {n}x{n} {}{}, {} of {pixels} pixels refined ({:.1}%)",
+            if s.aa.jitter { "jittered" } else { "regular" },
+            if s.aa.mode == scenetool::render::AaMode::Adaptive { ", adaptive" } else { ", full" },
+            st.refined_pixels,
+            100.0 * st.refined_pixels as f64 / pixels as f64,
+            n = s.aa.samples
+        );
+    }
     println!("non-finite samples: {}", st.nonfinite_samples);
 }

@@ -42,6 +42,8 @@ pub struct Counters {
     pub cut_by_threshold: u64,
     /// Secondary rays not traced because of the depth bound.
     pub cut_by_depth: u64,
+    /// Pixels refined by adaptive anti-aliasing.
+    pub refined_pixels: u64,
 }
 
 impl std::ops::Add for Counters {
@@ -55,6 +57,7 @@ impl std::ops::Add for Counters {
         self.total_internal += o.total_internal;
         self.cut_by_threshold += o.cut_by_threshold;
         self.cut_by_depth += o.cut_by_depth;
+        self.refined_pixels += o.refined_pixels;
         self
     }
 }
@@ -64,6 +67,14 @@ impl std::ops::Add for Counters {
 #[inline]
 pub fn offset(p: DVec3, n: DVec3, eps: f64) -> DVec3 {
     p + n * eps
+}
+
+/// A ray from a surface point in direction `d`, its origin moved off the
+/// surface to the side `d` leaves to (judged by the geometric normal `n`).
+#[inline]
+pub fn spawn(p: DVec3, n: DVec3, eps: f64, d: DVec3) -> Ray {
+    let side = if d.dot(n) >= 0.0 { n } else { -n };
+    Ray::new(offset(p, side, eps), d)
 }
 
 /// Mirror direction of `d` about `n`.
@@ -130,9 +141,12 @@ impl Tracer<'_> {
         let s = w.surface(ray, &hit);
         let m = w.materials[s.material as usize];
         let front = s.n.dot(ray.d) < 0.0;
+        // n: geometric, facing the ray (offsets, which side a light is on);
+        // ns: the shading normal on the same side (differs under bump maps).
         let n = if front { s.n } else { -s.n };
+        let ns = if front { s.ns } else { -s.ns };
         let v = -ray.d;
-        let c = m.color;
+        let c = s.color;
         let mut out = m.ka * w.ambient * c;
 
         let shadow_origin = offset(s.p, n, s.eps);
@@ -143,23 +157,25 @@ impl Tracer<'_> {
                 continue;
             }
             let l = to / dist;
-            let ndl = n.dot(l);
-            if ndl <= 0.0 {
+            // A light behind the geometric surface is shadowed by it, bump
+            // map or not (bump maps change shading, never shadows).
+            if n.dot(l) <= 0.0 {
                 continue;
             }
+            let ndl = ns.dot(l).max(0.0);
             counters.shadow += 1;
             let vis = w.transmission(&Ray::new(shadow_origin, l), dist, scratch);
             if vis <= 0.0 {
                 continue;
             }
-            let r = 2.0 * ndl * n - l;
+            let r = 2.0 * ns.dot(l) * ns - l;
             let spec = if m.ks != 0.0 { m.ks * r.dot(v).max(0.0).powf(m.exponent) } else { 0.0 };
             out += vis * light.intensity * (m.kd * ndl * c + DVec3::splat(spec));
         }
 
         if m.reflective && m.ks != 0.0 && self.allowed(depth, weight * m.ks, counters) {
             counters.reflected += 1;
-            let r = Ray::new(offset(s.p, n, s.eps), reflect(ray.d, n).normalize());
+            let r = spawn(s.p, n, s.eps, reflect(ray.d, ns).normalize());
             out += m.ks * self.trace(&r, depth + 1, weight * m.ks, scratch, counters);
         }
 
@@ -172,11 +188,11 @@ impl Tracer<'_> {
             } else {
                 m.ior
             };
-            let r = match refract(ray.d, n, eta) {
-                Some(t) => Ray::new(offset(s.p, -n, s.eps), t),
+            let r = match refract(ray.d, ns, eta) {
+                Some(t) => spawn(s.p, n, s.eps, t),
                 None => {
                     counters.total_internal += 1;
-                    Ray::new(offset(s.p, n, s.eps), reflect(ray.d, n).normalize())
+                    spawn(s.p, n, s.eps, reflect(ray.d, ns).normalize())
                 }
             };
             out += m.kt * self.trace(&r, depth + 1, weight * m.kt, scratch, counters);

@@ -1,5 +1,6 @@
 //! Surface parameters of the Whitted model, as the renderer reads them.
 
+use super::texture::{Bump, Texture};
 use crate::scene;
 use glam::DVec3;
 
@@ -16,11 +17,29 @@ pub struct Material {
     pub ior: f64,
     pub reflective: bool,
     pub transparent: bool,
+    /// Replaces `color` when IsTextureMapped is 1.
+    pub texture: Option<Texture>,
+    /// `texture_scale=` (planar mappings).
+    pub texture_scale: f64,
+    /// Perturbs the shading normal when IsBumpMapped is 1.
+    pub bump: Option<Bump>,
 }
 
 impl Material {
-    pub fn from_scene(m: &scene::Material) -> Material {
+    /// The material of an object; `texture` is what its texture resolved to
+    /// (the caller loads image files).
+    pub fn from_scene(
+        m: &scene::Material,
+        a: &scene::ObjectAttributes,
+        texture: Option<Texture>,
+    ) -> Material {
         Material {
+            texture: if m.texture_mapped { texture } else { None },
+            texture_scale: a.texture_scale.unwrap_or(1.0),
+            bump: m.bump_mapped.then(|| Bump {
+                amplitude: a.bump_amplitude.unwrap_or(Bump::DEFAULT_AMPLITUDE),
+                period: a.bump_scale.unwrap_or(Bump::DEFAULT_PERIOD),
+            }),
             color: m.color,
             ka: m.ka,
             kd: m.kd,

@@ -35,6 +35,7 @@ pub mod material;
 pub mod parallel;
 pub mod ray;
 pub mod sampling;
+pub mod texture;
 pub mod world;
 
 pub use film::{FileKind, Image, WriteError, write_image};
@@ -56,6 +57,50 @@ pub struct RenderSettings {
     /// Folder that relative file names in the scene (textures) resolve
     /// against: the scene file's folder.
     pub base_dir: PathBuf,
+    /// Anti-aliasing (the scene's effect, or the command line's override).
+    pub aa: AntiAliasing,
+    /// Seeds every random sample (jitter); the same seed gives the same
+    /// image on any number of threads.
+    pub seed: u64,
+}
+
+/// How pixels are sampled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AntiAliasing {
+    /// n for n x n samples per pixel; 1 = one sample at the pixel centre.
+    pub samples: u32,
+    /// One uniformly random point per stratum instead of its centre.
+    pub jitter: bool,
+    pub mode: AaMode,
+    /// Adaptive mode: a pixel is refined to all n x n samples only when its
+    /// four corner samples differ by more than this in some channel.
+    pub threshold: f64,
+}
+
+impl AntiAliasing {
+    /// The default `aa_samples`.
+    pub const DEFAULT_SAMPLES: u32 = 3;
+    /// The default contrast threshold (linear units; about 5/255).
+    pub const DEFAULT_THRESHOLD: f64 = 0.02;
+    /// Largest accepted n.
+    pub const MAX_SAMPLES: u32 = 64;
+
+    /// Off: one sample per pixel, at its centre.
+    pub const OFF: AntiAliasing = AntiAliasing {
+        samples: 1,
+        jitter: false,
+        mode: AaMode::Adaptive,
+        threshold: Self::DEFAULT_THRESHOLD,
+    };
+}
+
+/// Whether every pixel gets all n x n samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AaMode {
+    /// Four corner samples first; the rest only where they disagree.
+    Adaptive,
+    /// All n x n samples everywhere.
+    Full,
 }
 
 impl RenderSettings {
@@ -105,6 +150,16 @@ impl RenderSettings {
             threads: None,
             max_depth: scene.effects.samples.max_depth.unwrap_or(Self::DEFAULT_MAX_DEPTH),
             base_dir: PathBuf::from("."),
+            aa: if scene.effects.antialias {
+                AntiAliasing {
+                    samples: scene.effects.samples.antialias.unwrap_or(AntiAliasing::DEFAULT_SAMPLES),
+                    jitter: scene.effects.antialias_jitter,
+                    ..AntiAliasing::OFF
+                }
+            } else {
+                AntiAliasing::OFF
+            },
+            seed: 0,
         };
         settings.validate()?;
         Ok((settings, warnings))
@@ -120,6 +175,13 @@ impl RenderSettings {
         }
         if self.threads == Some(0) {
             return Err(RenderError::Threads("0 threads were asked for; use at least 1".into()));
+        }
+        if self.aa.samples == 0 || self.aa.samples > AntiAliasing::MAX_SAMPLES {
+            return Err(RenderError::Samples {
+                what: "anti-aliasing",
+                n: self.aa.samples,
+                max: AntiAliasing::MAX_SAMPLES,
+            });
         }
         if self.max_depth > Self::MAX_MAX_DEPTH {
             return Err(RenderError::MaxDepth { depth: self.max_depth, limit: Self::MAX_MAX_DEPTH });
@@ -141,6 +203,10 @@ pub enum RenderError {
     SingularTransform { object: usize },
     #[error("could not start the worker threads: {0}")]
     Threads(String),
+    #[error("{n} {what} samples per axis is outside 1..={max}")]
+    Samples { what: &'static str, n: u32, max: u32 },
+    #[error("cannot load the texture `{}`: {message}", path.display())]
+    Texture { path: PathBuf, message: String },
     #[error("a maximum depth of {depth} is above the limit of {limit}")]
     MaxDepth { depth: u32, limit: u32 },
 }
@@ -172,6 +238,9 @@ pub struct RenderStats {
     pub cut_by_threshold: u64,
     /// Secondary rays not traced because of the maximum depth.
     pub cut_by_max_depth: u64,
+    /// Pixels that adaptive anti-aliasing refined to all n x n samples (all
+    /// of them in full mode).
+    pub refined_pixels: u64,
     /// Pixels with a NaN or infinite value (written as black; should be 0).
     pub nonfinite_samples: u64,
     /// Building the render-ready scene (BVHs, matrices).
@@ -206,7 +275,7 @@ pub fn render(
         .map_err(|e| RenderError::Threads(e.to_string()))?;
     pool.install(|| {
         let start = Instant::now();
-        let world = world::World::build(scene)?;
+        let world = world::World::build(scene, &settings.base_dir)?;
         let build_time = start.elapsed();
         let (image, totals, trace_time) = trace_image(&world, settings, progress);
         let c = totals.counters;
@@ -220,6 +289,7 @@ pub fn render(
             },
             cut_by_threshold: c.cut_by_threshold,
             cut_by_max_depth: c.cut_by_depth,
+            refined_pixels: c.refined_pixels,
             nonfinite_samples: totals.nonfinite,
             build_time,
             trace_time,
@@ -244,8 +314,47 @@ pub fn trace_image(
     let mut image = Image::new(w, h);
     let tracer = integrator::Tracer { world, max_depth: settings.max_depth };
     let camera = world.camera;
+    let aa = settings.aa;
+    let n = aa.samples.max(1);
     let totals = parallel::render_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
-        tracer.primary(&camera.pixel_ray(i, j, w, h), scratch, counters)
+        if n == 1 {
+            return tracer.primary(&camera.pixel_ray(i, j, w, h), scratch, counters);
+        }
+        let pixel = j as u64 * w as u64 + i as u64;
+        // Sample of stratum (a, b): its centre, or one random point in it.
+        let mut sample = |a: u32, b: u32, counters: &mut Counters| {
+            let (da, db) = if aa.jitter {
+                let mut rng = sampling::Rng::new(settings.seed, pixel, (b * n + a) as u64);
+                (rng.next_f64(), rng.next_f64())
+            } else {
+                (0.5, 0.5)
+            };
+            let s = (i as f64 + (a as f64 + da) / n as f64) / w as f64;
+            let t = (j as f64 + (b as f64 + db) / n as f64) / h as f64;
+            tracer.primary(&camera.ray(s, t), scratch, counters)
+        };
+        let last = n - 1;
+        let corners = [(0, 0), (last, 0), (0, last), (last, last)];
+        let mut sum = glam::DVec3::ZERO;
+        let (mut lo, mut hi) = (glam::DVec3::splat(f64::INFINITY), glam::DVec3::splat(f64::NEG_INFINITY));
+        for &(a, b) in &corners {
+            let c = sample(a, b, counters);
+            sum += c;
+            lo = lo.min(c);
+            hi = hi.max(c);
+        }
+        if aa.mode == AaMode::Adaptive && (hi - lo).max_element() <= aa.threshold {
+            return sum / 4.0;
+        }
+        counters.refined_pixels += 1;
+        for b in 0..n {
+            for a in 0..n {
+                if !corners.contains(&(a, b)) {
+                    sum += sample(a, b, counters);
+                }
+            }
+        }
+        sum / (n * n) as f64
     });
     (image, totals, start.elapsed())
 }

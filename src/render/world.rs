@@ -21,9 +21,11 @@ use super::geometry::{CsgNode, CsgTree, Geom, Interval, Mesh, Transform};
 use super::light::PointLight;
 use super::material::Material;
 use super::ray::{Hit, NO_LEAF, Ray};
+use super::texture::{ImageTexture, Texture, bump_normal, checker};
 use crate::scene::{CsgOp, Object, Scene, Shape};
 use glam::DVec3;
 use rayon::prelude::*;
+use std::path::Path;
 
 /// A primitive ready to intersect.
 #[derive(Clone, Debug)]
@@ -55,6 +57,7 @@ pub struct World {
     pub bounded: Vec<u32>,
     pub unbounded: Vec<u32>,
     pub materials: Vec<Material>,
+    pub images: Vec<ImageTexture>,
     pub lights: Vec<PointLight>,
     pub camera: Camera,
     pub background: DVec3,
@@ -72,6 +75,11 @@ pub struct Surface {
     pub n: DVec3,
     /// Distance to move a spawned ray's origin off the surface (world units).
     pub eps: f64,
+    /// Unit shading normal, oriented like `n` (differs from it only where
+    /// bump mapping perturbs it).
+    pub ns: DVec3,
+    /// The object colour C at this point (the texture's where mapped).
+    pub color: DVec3,
     pub material: u32,
     /// The primitive encloses a volume (refraction bends at it).
     pub solid: bool,
@@ -122,10 +130,30 @@ struct Builder<'s> {
     leaves: Vec<Leaf>,
     materials: Vec<Material>,
     polyhedra: Vec<&'s crate::scene::Polyhedron>,
+    base_dir: &'s Path,
+    /// Loaded image textures, and the file names they came from (each file
+    /// is loaded once).
+    images: Vec<ImageTexture>,
+    image_names: Vec<String>,
 }
 
 impl<'s> Builder<'s> {
-    fn leaf(&mut self, object: &'s Object, xf: Option<Transform>) -> u32 {
+    fn texture(&mut self, object: &Object) -> Result<Option<Texture>, RenderError> {
+        if !object.material.texture_mapped {
+            return Ok(None);
+        }
+        let Some(name) = &object.attributes.texture else { return Ok(Some(Texture::Checker)) };
+        if let Some(i) = self.image_names.iter().position(|n| n == name) {
+            return Ok(Some(Texture::Image(i as u32)));
+        }
+        let path = self.base_dir.join(name);
+        let image = ImageTexture::load(&path).map_err(|message| RenderError::Texture { path, message })?;
+        self.images.push(image);
+        self.image_names.push(name.clone());
+        Ok(Some(Texture::Image(self.images.len() as u32 - 1)))
+    }
+
+    fn leaf(&mut self, object: &'s Object, xf: Option<Transform>) -> Result<u32, RenderError> {
         let geom = match &object.shape {
             Shape::Sphere { center, radius } => Geom::Sphere { c: *center, r: *radius },
             Shape::Cuboid { min, size } => Geom::Cuboid { min: *min, max: *min + *size },
@@ -141,18 +169,26 @@ impl<'s> Builder<'s> {
             }
             Shape::Csg(_) => unreachable!("CSG nodes are flattened by the caller"),
         };
-        self.materials.push(Material::from_scene(&object.material));
+        let texture = self.texture(object)?;
+        self.materials.push(Material::from_scene(&object.material, &object.attributes, texture));
         self.leaves.push(Leaf { geom, xf, material: self.materials.len() as u32 - 1, bounds: None });
-        self.leaves.len() as u32 - 1
+        Ok(self.leaves.len() as u32 - 1)
     }
 }
 
 impl World {
     /// Converts a scene (runs on the current rayon pool: meshes build in
-    /// parallel).
-    pub fn build(scene: &Scene) -> Result<World, RenderError> {
+    /// parallel). Texture files are resolved against `base_dir`.
+    pub fn build(scene: &Scene, base_dir: &Path) -> Result<World, RenderError> {
         let camera = Camera::new(&scene.viewport).map_err(RenderError::Viewport)?;
-        let mut b = Builder { leaves: Vec::new(), materials: Vec::new(), polyhedra: Vec::new() };
+        let mut b = Builder {
+            leaves: Vec::new(),
+            materials: Vec::new(),
+            polyhedra: Vec::new(),
+            base_dir,
+            images: Vec::new(),
+            image_names: Vec::new(),
+        };
         let mut csgs = Vec::new();
         let mut objects = Vec::new();
         let singular = |index: usize| RenderError::SingularTransform { object: index + 1 };
@@ -162,7 +198,7 @@ impl World {
                 None => None,
             };
             if !matches!(object.shape, Shape::Csg(_)) {
-                objects.push(Top::Leaf(b.leaf(object, own)));
+                objects.push(Top::Leaf(b.leaf(object, own)?));
                 continue;
             }
             // Iterative post-order walk: (object, enclosing transform, expanded).
@@ -181,13 +217,13 @@ impl World {
                         stack.push((&c.left, xf, false));
                     }
                     Shape::Csg(c) => nodes.push(CsgNode::Op(c.op)),
-                    _ => nodes.push(CsgNode::Leaf(b.leaf(o, xf))),
+                    _ => nodes.push(CsgNode::Leaf(b.leaf(o, xf)?)),
                 }
             }
             csgs.push(CsgTree { nodes, bounds: None });
             objects.push(Top::Csg(csgs.len() as u32 - 1));
         }
-        let Builder { mut leaves, materials, polyhedra } = b;
+        let Builder { mut leaves, materials, polyhedra, images, .. } = b;
         let meshes: Vec<Mesh> = polyhedra.par_iter().map(|p| Mesh::new(p)).collect();
         let triangles = meshes.iter().map(|m| m.tris.len()).sum();
         for leaf in &mut leaves {
@@ -239,6 +275,7 @@ impl World {
             bounded,
             unbounded,
             materials,
+            images,
             lights: scene.lights.iter().map(PointLight::from_scene).collect(),
             camera,
             background: scene.background,
@@ -417,7 +454,25 @@ impl World {
         }
         // A floor for hits at the coordinate origin, where magnitude is 0.
         let eps = eps.max(1e-300);
-        Surface { p, n, eps, material: leaf.material, solid: leaf.geom.has_interior() }
+        let m = &self.materials[leaf.material as usize];
+        let color = match m.texture {
+            None => m.color,
+            Some(texture) => {
+                let (u, v) = leaf.geom.uv(&self.meshes, p_obj, hit.sub, m.texture_scale);
+                match texture {
+                    Texture::Checker => checker(m.color, u, v),
+                    Texture::Image(i) => self.images[i as usize].sample(u, v),
+                }
+            }
+        };
+        let ns = match &m.bump {
+            None => n,
+            Some(bump) => {
+                let g = bump.gradient(p_obj);
+                bump_normal(n, leaf.xf.as_ref().map_or(g, |xf| xf.normal_to_world(g)))
+            }
+        };
+        Surface { p, n, eps, ns, color, material: leaf.material, solid: leaf.geom.has_interior() }
     }
 }
 

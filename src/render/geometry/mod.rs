@@ -70,6 +70,18 @@ pub const EPS_F64: f64 = 1.0 / 4_294_967_296.0;
 /// rounding of the next ray's origin to `f32` and the triangle test.
 pub const EPS_F32: f64 = 1.0 / 524_288.0;
 
+/// (u, v) with `p = (1 - u - v) a + u b + v c`, for a point in the
+/// triangle's plane.
+fn barycentric(v: &[DVec3; 3], p: DVec3) -> (f64, f64) {
+    let (e1, e2, w) = (v[1] - v[0], v[2] - v[0], p - v[0]);
+    let n = e1.cross(e2);
+    let nn = n.length_squared();
+    if nn == 0.0 {
+        return (0.0, 0.0);
+    }
+    (w.cross(e2).dot(n) / nn, e1.cross(w).dot(n) / nn)
+}
+
 impl Geom {
     /// Whether the primitive encloses a volume (refraction bends only at
     /// surfaces of solids; a sheet without interior lets rays through
@@ -274,6 +286,44 @@ impl Geom {
             Geom::Plane { p: q, n } => plane::refine(*q, *n, p),
             Geom::Quadric { .. } => p,
             Geom::Mesh(m) => meshes[*m as usize].refine(sub, p),
+        }
+    }
+
+    /// The natural texture coordinates (u, v) of a surface point in object
+    /// space (`docs/format.md` section 5.1), before taking fractional parts.
+    /// `scale` is the `texture_scale` of planar mappings.
+    pub fn uv(&self, meshes: &[Mesh], p: DVec3, sub: u32, scale: f64) -> (f64, f64) {
+        match self {
+            Geom::Sphere { c, r } => {
+                let d = (p - *c) / *r;
+                (
+                    0.5 + d.x.atan2(d.z) / std::f64::consts::TAU,
+                    0.5 + d.y.clamp(-1.0, 1.0).asin() / std::f64::consts::PI,
+                )
+            }
+            Geom::Cuboid { min, max } => {
+                let q = (p - *min) / (*max - *min);
+                match sub / 2 {
+                    0 => (q.z, q.y),
+                    1 => (q.x, q.z),
+                    _ => (q.x, q.y),
+                }
+            }
+            Geom::Rect { x, z, .. } => ((p.x - x[0]) / (x[1] - x[0]), (p.z - z[0]) / (z[1] - z[0])),
+            Geom::Triangle { v } => barycentric(v, p),
+            Geom::Mesh(m) => barycentric(&meshes[*m as usize].vertices(sub), p),
+            Geom::Plane { n, .. } => {
+                let a = n.abs();
+                let (u, v) = if a.y >= a.x && a.y >= a.z {
+                    (p.x, p.z)
+                } else if a.x >= a.z {
+                    (p.z, p.y)
+                } else {
+                    (p.x, p.y)
+                };
+                (u / scale, v / scale)
+            }
+            Geom::Quadric { .. } => (p.x / scale, p.z / scale),
         }
     }
 

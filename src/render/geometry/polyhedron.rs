@@ -115,7 +115,8 @@ impl Mesh {
         });
     }
 
-    fn vertices(&self, tri: u32) -> [DVec3; 3] {
+    /// A triangle's vertices (leaf order) in `f64`.
+    pub fn vertices(&self, tri: u32) -> [DVec3; 3] {
         let t = &self.tris[tri as usize];
         let v = |p: [f32; 3]| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
         [v(t[0]), v(t[1]), v(t[2])]

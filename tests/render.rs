@@ -638,3 +638,69 @@ fn jittered_anti_aliasing_has_the_right_mean_and_is_seeded() {
     let regular = render_aa(&scene, 8, false, AaMode::Full, None).image;
     assert!((0..16).all(|y| regular.get(10, y)[0] == regular.get(10, 0)[0]));
 }
+
+// ---------------------------------------------------------------------------
+// Soft shadows and depth of field
+
+/// Where a row of values rises from `lo` to `hi` (fractions of the plateau
+/// `top`): the width in pixels between the first pixel above lo and the last
+/// one below hi.
+fn ramp_width(values: &[f32], top: f32, lo: f32, hi: f32) -> usize {
+    let first = values.iter().position(|&v| v > lo * top).unwrap();
+    let last = values.iter().rposition(|&v| v < hi * top).unwrap();
+    last + 1 - first
+}
+
+#[test]
+fn soft_shadow_penumbra_matches_similar_triangles() {
+    // Light of radius R = 1 at height H = 10 above (0, 0, 0); an opaque
+    // sheet at height h = 5 covering x < 0; the floor seen from above with
+    // the window in its plane (8 units over 160 pixels). The penumbra on the
+    // floor spans 2 R h / (H - h) = 2 units = 40 pixels.
+    // The eye is at height 3, below the sheet, so the sheet is not in view.
+    let vp = "8 8   0 0 -1   0 1 0   0 0 3   0 0 0";
+    let floor = "6   0 0 1 1   0 1 0 0   0 0 0   1 1 1   0 0 0   0 1 0\n";
+    let sheet = "3   0 0 1 1   0 1 0 0   0 0 0   1 1 1   -20 0 -20 20 5\n";
+    let mut text = scene_text(vp, 0.0, &[(1.0, DVec3::new(0.0, 10.0, 0.0))], &format!("{floor}{sheet}"));
+    // Soft shadows on (flag 11), with the light's radius.
+    text = text.replacen("0 1   0 0   0 0   0 0", "0 1   1 0   0 0   0 0 shadow_samples=400", 1);
+    text = text.replacen("0 10 0\n", "0 10 0 radius=1\n", 1);
+    let scene = parse(&text);
+    let image = render_with(&scene, 160, Some(160), None);
+    // Visibility S: divided by the same floor without the sheet (which
+    // removes the N.L falloff).
+    let open = render_with(&parse(&text.replace(sheet, "")), 160, Some(160), None);
+    let row: Vec<f32> = (0..160).map(|x| image.get(x, 80)[0] / open.get(x, 80)[0]).collect();
+    let top = 1.0;
+    let width = ramp_width(&row, top, 0.01, 0.99) as f64;
+    assert!((width - 40.0).abs() <= 0.2 * 40.0, "penumbra {width} px, similar triangles 40 px");
+    // Hard shadows (the flag off): a step.
+    let hard = render_with(&parse(&text.replacen("0 1   1 0", "0 1   0 0", 1)), 160, Some(160), None);
+    let hard_row: Vec<f32> = (0..160).map(|x| hard.get(x, 80)[0] / open.get(x, 80)[0]).collect();
+    assert!(ramp_width(&hard_row, top, 0.01, 0.99) <= 2);
+}
+
+#[test]
+fn depth_of_field_blurs_by_the_circle_of_confusion() {
+    // Eye 2 in front of a 2 x 2 window (200 px); lens f = 1, N = 2: D = 0.5;
+    // focus 3 beyond the window, i.e. 5 from the eye. Card A (white, x >= 0,
+    // y >= 0) at 5 from the eye is in focus; card B (x >= 0, y <= 0) at 10
+    // blurs to D e |zf - zo| / (zf zo) = 0.5 * 2 * 5 / 50 = 0.1 window units
+    // = 10 pixels.
+    let vp = "2 2   0 1 0   0 0 1   0 0 2   0 0 0";
+    let card = |z: f64, y0: f64, y1: f64| {
+        format!(
+            "3   0 0 1 1   1 0 0 0   0 0 1\n  1 0 0 0\n  0 0 1 0\n  0 1 0 {z}\n  0 0 0 1\n  1 1 1   0 40 {y0} {y1} 0\n"
+        )
+    };
+    let objects = format!("{}{}", card(-3.0, 0.0, 20.0), card(-8.0, -40.0, 0.0));
+    let text = scene_text(vp, 1.0, &[], &objects).replacen("0   0 0   0 0 0 0 0", "0   0 0   1 0 2 1 3", 1);
+    let text = text.replacen("0 0   0 0\n", "0 0   0 0 lens_samples=400\n", 1);
+    let scene = parse(&text);
+    let image = render_with(&scene, 200, Some(200), None);
+    let row = |y: u32| (0..200).map(|x| image.get(x, y)[0]).collect::<Vec<f32>>();
+    let sharp = ramp_width(&row(50), 1.0, 0.005, 0.995);
+    let blurred = ramp_width(&row(150), 1.0, 0.005, 0.995) as f64;
+    assert!(sharp <= 1, "the card in focus has a {sharp}-pixel edge");
+    assert!((blurred - 10.0).abs() <= 2.0, "blur {blurred} px, circle of confusion 10 px");
+}

@@ -123,6 +123,12 @@ pub struct RenderArgs {
     /// `full`: all n x n everywhere.
     #[arg(long, value_enum, default_value_t = AaModeArg::Adaptive)]
     pub aa_mode: AaModeArg,
+    /// Shadow rays per light for soft shadows (when the scene turns them on).
+    #[arg(long, value_name = "N")]
+    pub shadow_samples: Option<u32>,
+    /// Lens samples per pixel sample for depth of field (when on).
+    #[arg(long, value_name = "N")]
+    pub lens_samples: Option<u32>,
     /// Seed of every random sample (jitter); same seed, same image.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,

@@ -86,6 +86,12 @@ pub fn run(args: RenderArgs) -> Result<Outcome, Failure> {
         super::AaModeArg::Full => scenetool::render::AaMode::Full,
     };
     settings.seed = args.seed;
+    if let (Some(n), Some(soft)) = (args.shadow_samples, settings.soft_shadows.as_mut()) {
+        soft.samples = n;
+    }
+    if let (Some(n), Some(dof)) = (args.lens_samples, settings.depth_of_field.as_mut()) {
+        dof.samples = n;
+    }
     settings.validate().map_err(settings_error)?;
     if !args.quiet {
         for warning in &warnings {

@@ -100,12 +100,25 @@ pub fn refract(d: DVec3, n: DVec3, eta: f64) -> Option<DVec3> {
 pub struct Tracer<'w> {
     pub world: &'w World,
     pub max_depth: u32,
+    /// Soft shadows: samples per axis on each light's disk, and jitter.
+    pub soft_shadows: Option<(u32, bool)>,
+    /// The render's seed (see [`super::sampling`]).
+    pub seed: u64,
 }
 
 impl Tracer<'_> {
     /// The colour seen along a primary ray.
-    pub fn primary(&self, ray: &Ray, scratch: &mut Scratch, counters: &mut Counters) -> DVec3 {
+    /// `pixel` and `sample` seed the sample's random stream.
+    pub fn primary(
+        &self,
+        ray: &Ray,
+        pixel: u64,
+        sample: u64,
+        scratch: &mut Scratch,
+        counters: &mut Counters,
+    ) -> DVec3 {
         counters.primary += 1;
+        scratch.rng = super::sampling::Rng::new(self.seed ^ 0x5eed_0f_9a7e, pixel, sample);
         self.trace(ray, 0, 1.0, scratch, counters)
     }
 
@@ -163,8 +176,29 @@ impl Tracer<'_> {
                 continue;
             }
             let ndl = ns.dot(l).max(0.0);
-            counters.shadow += 1;
-            let vis = w.transmission(&Ray::new(shadow_origin, l), dist, scratch);
+            let vis = match self.soft_shadows {
+                Some((m, jitter)) if light.radius > 0.0 => {
+                    // The light's disk facing the point, sampled m x m.
+                    let (a, b) = super::sampling::basis(l);
+                    let mut sum = 0.0;
+                    for sb in 0..m {
+                        for sa in 0..m {
+                            let (u1, u2) = super::sampling::stratum(sa, sb, m, jitter, &mut scratch.rng);
+                            let (x, y) = super::sampling::concentric_disk(u1, u2);
+                            let target = light.position + light.radius * (x * a + y * b);
+                            let to = target - shadow_origin;
+                            let len = to.length();
+                            counters.shadow += 1;
+                            sum += w.transmission(&Ray::new(shadow_origin, to / len), len, scratch);
+                        }
+                    }
+                    sum / (m * m) as f64
+                }
+                _ => {
+                    counters.shadow += 1;
+                    w.transmission(&Ray::new(shadow_origin, l), dist, scratch)
+                }
+            };
             if vis <= 0.0 {
                 continue;
             }

@@ -8,12 +8,17 @@ use glam::DVec3;
 pub struct PointLight {
     pub intensity: DVec3,
     pub position: DVec3,
-    /// For soft shadows (issue 4); `None` = the default radius.
-    pub radius: Option<f64>,
+    /// Radius of the light's sphere for soft shadows: `radius=`, or by
+    /// default 2% of the light's distance to the VCS origin.
+    pub radius: f64,
 }
 
 impl PointLight {
-    pub fn from_scene(l: &scene::Light) -> PointLight {
-        PointLight { intensity: l.intensity, position: l.position, radius: l.radius }
+    /// The default radius as a fraction of the distance to the VCS origin.
+    pub const DEFAULT_RADIUS_FRACTION: f64 = 0.02;
+
+    pub fn from_scene(l: &scene::Light, vcs_origin: DVec3) -> PointLight {
+        let radius = l.radius.unwrap_or(Self::DEFAULT_RADIUS_FRACTION * (l.position - vcs_origin).length());
+        PointLight { intensity: l.intensity, position: l.position, radius }
     }
 }

@@ -62,6 +62,39 @@ pub struct RenderSettings {
     /// Seeds every random sample (jitter); the same seed gives the same
     /// image on any number of threads.
     pub seed: u64,
+    /// Soft shadows (`None`: point lights cast hard shadows).
+    pub soft_shadows: Option<SoftShadows>,
+    /// Depth of field (`None`: a pinhole at the eye).
+    pub depth_of_field: Option<DepthOfField>,
+}
+
+/// Area-light sampling: each light is a sphere of its radius whose
+/// visibility is the mean over samples on its disk facing the point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SoftShadows {
+    /// Shadow rays per light (rounded up to a square, `m x m` strata).
+    pub samples: u32,
+    pub jitter: bool,
+}
+
+/// The thin lens of `docs/format.md`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DepthOfField {
+    /// Focal length / f-number.
+    pub lens_diameter: f64,
+    /// Distance of the plane in focus beyond the view plane.
+    pub focus_distance: f64,
+    /// Lens samples per pixel sample (rounded up to a square).
+    pub samples: u32,
+    pub jitter: bool,
+}
+
+impl SoftShadows {
+    pub const DEFAULT_SAMPLES: u32 = 16;
+}
+
+impl DepthOfField {
+    pub const DEFAULT_SAMPLES: u32 = 16;
 }
 
 /// How pixels are sampled.
@@ -160,6 +193,18 @@ impl RenderSettings {
                 AntiAliasing::OFF
             },
             seed: 0,
+            soft_shadows: scene.effects.soft_shadows.then(|| SoftShadows {
+                samples: scene.effects.samples.shadow.unwrap_or(SoftShadows::DEFAULT_SAMPLES),
+                jitter: scene.effects.soft_shadows_jitter,
+            }),
+            depth_of_field: (scene.effects.depth_of_field && scene.effects.aperture > 0.0).then(|| {
+                DepthOfField {
+                    lens_diameter: scene.effects.focal_length / scene.effects.aperture,
+                    focus_distance: scene.effects.focus_distance,
+                    samples: scene.effects.samples.lens.unwrap_or(DepthOfField::DEFAULT_SAMPLES),
+                    jitter: scene.effects.depth_of_field_jitter,
+                }
+            }),
         };
         settings.validate()?;
         Ok((settings, warnings))
@@ -183,6 +228,14 @@ impl RenderSettings {
                 max: AntiAliasing::MAX_SAMPLES,
             });
         }
+        for (what, n) in [
+            ("shadow", self.soft_shadows.map(|s| s.samples)),
+            ("lens", self.depth_of_field.map(|d| d.samples)),
+        ] {
+            if let Some(n) = n.filter(|&n| n == 0 || n > 4096) {
+                return Err(RenderError::Samples { what, n, max: 4096 });
+            }
+        }
         if self.max_depth > Self::MAX_MAX_DEPTH {
             return Err(RenderError::MaxDepth { depth: self.max_depth, limit: Self::MAX_MAX_DEPTH });
         }
@@ -203,7 +256,7 @@ pub enum RenderError {
     SingularTransform { object: usize },
     #[error("could not start the worker threads: {0}")]
     Threads(String),
-    #[error("{n} {what} samples per axis is outside 1..={max}")]
+    #[error("{n} {what} samples is outside 1..={max}")]
     Samples { what: &'static str, n: u32, max: u32 },
     #[error("cannot load the texture `{}`: {message}", path.display())]
     Texture { path: PathBuf, message: String },
@@ -312,15 +365,61 @@ pub fn trace_image(
     let start = Instant::now();
     let (w, h) = (settings.width, settings.height);
     let mut image = Image::new(w, h);
-    let tracer = integrator::Tracer { world, max_depth: settings.max_depth };
+    let tracer = integrator::Tracer {
+        world,
+        max_depth: settings.max_depth,
+        soft_shadows: settings.soft_shadows.map(|s| (sampling::per_axis(s.samples), s.jitter)),
+        seed: settings.seed,
+    };
     let camera = world.camera;
     let aa = settings.aa;
     let n = aa.samples.max(1);
+    let seed = settings.seed;
+    // Depth of field: lens basis, diameter, and the focus plane as the
+    // parameter along the pinhole ray from the eye through the window
+    // (window at t = 1; the focus plane is `focus_distance` beyond it, on
+    // the side away from the eye).
+    let vp = &world.viewport;
+    let dof = settings.depth_of_field.filter(|d| d.lens_diameter > 0.0).map(|d| {
+        let ez = vp.eye_vcs.z;
+        (d, 1.0 + d.focus_distance / ez.abs(), sampling::per_axis(d.samples))
+    });
+    let basis = vp.basis();
+    // One pixel sample (window point s, t): a pinhole ray, or the mean over
+    // the lens.
+    let sample_window =
+        |s: f64, t: f64, pixel: u64, sample: u64, scratch: &mut world::Scratch, counters: &mut Counters| {
+            let pinhole = camera.ray(s, t);
+            let Some((d, t_focus, m)) = dof else {
+                return tracer.primary(&pinhole, pixel, sample, scratch, counters);
+            };
+            let Some(b) = basis else { return tracer.primary(&pinhole, pixel, sample, scratch, counters) };
+            let focus = camera.eye + t_focus * (camera.window_point(s, t) - camera.eye);
+            let mut lens_rng = sampling::Rng::new(seed ^ 0x1e25, pixel, sample);
+            let mut sum = glam::DVec3::ZERO;
+            for lb in 0..m {
+                for la in 0..m {
+                    let (u1, u2) = sampling::stratum(la, lb, m, d.jitter, &mut lens_rng);
+                    let (x, y) = sampling::concentric_disk(u1, u2);
+                    let origin = camera.eye + 0.5 * d.lens_diameter * (x * b.u + y * b.v);
+                    let ray = ray::Ray::new(origin, (focus - origin).normalize());
+                    sum += tracer.primary(
+                        &ray,
+                        pixel,
+                        sample * (m * m) as u64 + (lb * m + la) as u64,
+                        scratch,
+                        counters,
+                    );
+                }
+            }
+            sum / (m * m) as f64
+        };
     let totals = parallel::render_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
-        if n == 1 {
-            return tracer.primary(&camera.pixel_ray(i, j, w, h), scratch, counters);
-        }
         let pixel = j as u64 * w as u64 + i as u64;
+        if n == 1 {
+            let (s, t) = ((i as f64 + 0.5) / w as f64, (j as f64 + 0.5) / h as f64);
+            return sample_window(s, t, pixel, 0, scratch, counters);
+        }
         // Sample of stratum (a, b): its centre, or one random point in it.
         let mut sample = |a: u32, b: u32, counters: &mut Counters| {
             let (da, db) = if aa.jitter {
@@ -331,7 +430,7 @@ pub fn trace_image(
             };
             let s = (i as f64 + (a as f64 + da) / n as f64) / w as f64;
             let t = (j as f64 + (b as f64 + db) / n as f64) / h as f64;
-            tracer.primary(&camera.ray(s, t), scratch, counters)
+            sample_window(s, t, pixel, (b * n + a) as u64, scratch, counters)
         };
         let last = n - 1;
         let corners = [(0, 0), (last, 0), (0, last), (last, last)];

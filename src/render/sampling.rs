@@ -67,3 +67,64 @@ mod tests {
         assert!((mean - 0.5).abs() < 0.02);
     }
 }
+
+/// The point of stratum `(a, b)` of an `m x m` grid over `[0, 1)²`: its
+/// centre, or (with `jitter`) a uniformly random point in it.
+#[inline]
+pub fn stratum(a: u32, b: u32, m: u32, jitter: bool, rng: &mut Rng) -> (f64, f64) {
+    let (da, db) = if jitter { (rng.next_f64(), rng.next_f64()) } else { (0.5, 0.5) };
+    ((a as f64 + da) / m as f64, (b as f64 + db) / m as f64)
+}
+
+/// Shirley and Chiu's concentric map of `[0, 1)²` onto the unit disk: strata
+/// stay compact and areas are preserved, so a regular grid gives an even
+/// pattern on the disk.
+#[inline]
+pub fn concentric_disk(u: f64, v: f64) -> (f64, f64) {
+    let (x, y) = (2.0 * u - 1.0, 2.0 * v - 1.0);
+    if x == 0.0 && y == 0.0 {
+        return (0.0, 0.0);
+    }
+    let quarter = std::f64::consts::FRAC_PI_4;
+    let (r, theta) =
+        if x.abs() > y.abs() { (x, quarter * (y / x)) } else { (y, 2.0 * quarter - quarter * (x / y)) };
+    (r * theta.cos(), r * theta.sin())
+}
+
+/// Samples per axis for a requested total: the next square, `ceil(sqrt(n))`.
+pub fn per_axis(n: u32) -> u32 {
+    let mut m = (n as f64).sqrt().floor() as u32;
+    while m * m < n {
+        m += 1;
+    }
+    m.max(1)
+}
+
+/// Two unit vectors completing `w` (unit) to an orthonormal basis.
+pub fn basis(w: glam::DVec3) -> (glam::DVec3, glam::DVec3) {
+    let a = if w.x.abs() > 0.9 { glam::DVec3::Y } else { glam::DVec3::X };
+    let u = w.cross(a).normalize();
+    (u, w.cross(u))
+}
+
+#[cfg(test)]
+mod disk_tests {
+    use super::*;
+
+    #[test]
+    fn concentric_map_stays_in_the_disk_and_fills_it() {
+        let mut inside = 0;
+        for a in 0..32 {
+            for b in 0..32 {
+                let (x, y) = concentric_disk((a as f64 + 0.5) / 32.0, (b as f64 + 0.5) / 32.0);
+                assert!(x * x + y * y <= 1.0 + 1e-12);
+                if x * x + y * y <= 0.25 {
+                    inside += 1;
+                }
+            }
+        }
+        // Area preserving: a quarter of the points within radius 1/2.
+        assert!((inside as f64 / 1024.0 - 0.25).abs() < 0.02, "{inside}");
+        assert_eq!((per_axis(16), per_axis(17), per_axis(1)), (4, 5, 1));
+    }
+}

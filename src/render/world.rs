@@ -60,6 +60,7 @@ pub struct World {
     pub images: Vec<ImageTexture>,
     pub lights: Vec<PointLight>,
     pub camera: Camera,
+    pub viewport: crate::scene::Viewport,
     pub background: DVec3,
     pub ambient: DVec3,
     pub threshold: f64,
@@ -86,9 +87,18 @@ pub struct Surface {
 }
 
 /// Per-thread buffers.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Scratch {
     pub csg: CsgScratch,
+    /// The random stream of the current pixel sample (seeded by pixel and
+    /// sample, so the order threads take pixels in does not matter).
+    pub rng: super::sampling::Rng,
+}
+
+impl Default for Scratch {
+    fn default() -> Scratch {
+        Scratch { csg: CsgScratch::default(), rng: super::sampling::Rng::new(0, 0, 0) }
+    }
 }
 
 fn transform_bounds(b: &Aabb<f64>, xf: Option<&Transform>) -> Aabb<f64> {
@@ -276,8 +286,9 @@ impl World {
             unbounded,
             materials,
             images,
-            lights: scene.lights.iter().map(PointLight::from_scene).collect(),
+            lights: scene.lights.iter().map(|l| PointLight::from_scene(l, scene.viewport.origin)).collect(),
             camera,
+            viewport: scene.viewport.clone(),
             background: scene.background,
             ambient: scene.ambient,
             threshold: scene.effects.adaptive_threshold,

@@ -118,7 +118,7 @@ impl Tracer<'_> {
         counters: &mut Counters,
     ) -> DVec3 {
         counters.primary += 1;
-        scratch.rng = super::sampling::Rng::new(self.seed ^ 0x5eed_0f_9a7e, pixel, sample);
+        scratch.rng = super::sampling::Rng::new(self.seed ^ 0x005e_ed0f_9a7e, pixel, sample);
         self.trace(ray, 0, 1.0, scratch, counters)
     }
 

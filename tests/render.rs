@@ -704,3 +704,32 @@ fn depth_of_field_blurs_by_the_circle_of_confusion() {
     assert!(sharp <= 1, "the card in focus has a {sharp}-pixel edge");
     assert!((blurred - 10.0).abs() <= 2.0, "blur {blurred} px, circle of confusion 10 px");
 }
+
+#[test]
+fn blurred_mirror_widens_a_reflected_edge_as_the_exponent_falls() {
+    // A mirror plane facing the eye reflects a wall behind the eye whose
+    // right half (x >= 0) is white: the reflected edge runs down the middle.
+    let vp = "2 2   0 1 0   0 0 1   0 0 5   0 0 0";
+    let objects = |gloss: f64| {
+        format!(
+            "6   1 0 10 1   0 0 1 0   0 0 0   1 1 1   0 0 -1   0 0 1 gloss={gloss}\n\
+             3   0 0 1 1   1 0 0 0   0 0 1\n  1 0 0 0\n  0 0 1 0\n  0 1 0 20\n  0 0 0 1\n  1 1 1   0 100 -100 100 0\n"
+        )
+    };
+    let width_for = |gloss: f64, blurred: bool| {
+        let mut text = scene_text(vp, 1.0, &[], &objects(gloss));
+        if blurred {
+            text = text.replacen("0 1   0 0   0 0   0 0", "0 1   0 0   1 0   0 0 gloss_samples=400", 1);
+        }
+        let image = render_with(&parse(&text), 100, Some(100), None);
+        let row: Vec<f32> = (0..100).map(|x| image.get(x, 50)[0]).collect();
+        ramp_width(&row, 1.0, 0.01, 0.99)
+    };
+    let sharp = width_for(100.0, false);
+    let (narrow, wide) = (width_for(2000.0, true), width_for(200.0, true));
+    assert!(sharp <= 1, "a plain mirror keeps the edge sharp ({sharp} px)");
+    assert!(
+        narrow > sharp && wide > narrow + 3,
+        "ramp widths: mirror {sharp}, gloss 2000 {narrow}, gloss 200 {wide}"
+    );
+}

@@ -129,6 +129,9 @@ pub struct RenderArgs {
     /// Lens samples per pixel sample for depth of field (when on).
     #[arg(long, value_name = "N")]
     pub lens_samples: Option<u32>,
+    /// Glossy samples at the first blurred reflection or refraction of a path.
+    #[arg(long, value_name = "N")]
+    pub gloss_samples: Option<u32>,
     /// Seed of every random sample (jitter); same seed, same image.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,

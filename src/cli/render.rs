@@ -92,6 +92,9 @@ pub fn run(args: RenderArgs) -> Result<Outcome, Failure> {
     if let (Some(n), Some(dof)) = (args.lens_samples, settings.depth_of_field.as_mut()) {
         dof.samples = n;
     }
+    if let Some(n) = args.gloss_samples {
+        settings.gloss_samples = n;
+    }
     settings.validate().map_err(settings_error)?;
     if !args.quiet {
         for warning in &warnings {

@@ -104,6 +104,11 @@ pub struct Tracer<'w> {
     pub soft_shadows: Option<(u32, bool)>,
     /// The render's seed (see [`super::sampling`]).
     pub seed: u64,
+    /// Blurred reflection / refraction: `Some(jitter)` when on.
+    pub blur_reflection: Option<bool>,
+    pub blur_refraction: Option<bool>,
+    /// Glossy samples per axis at the first blurred bounce of a path.
+    pub gloss_per_axis: u32,
 }
 
 impl Tracer<'_> {
@@ -119,6 +124,7 @@ impl Tracer<'_> {
     ) -> DVec3 {
         counters.primary += 1;
         scratch.rng = super::sampling::Rng::new(self.seed ^ 0x005e_ed0f_9a7e, pixel, sample);
+        scratch.fanned = false;
         self.trace(ray, 0, 1.0, scratch, counters)
     }
 
@@ -208,13 +214,14 @@ impl Tracer<'_> {
         }
 
         if m.reflective && m.ks != 0.0 && self.allowed(depth, weight * m.ks, counters) {
-            counters.reflected += 1;
-            let r = spawn(s.p, n, s.eps, reflect(ray.d, ns).normalize());
-            out += m.ks * self.trace(&r, depth + 1, weight * m.ks, scratch, counters);
+            let lobe = self.blur_reflection.map(|jitter| (m.gloss, jitter));
+            let axis = reflect(ray.d, ns).normalize();
+            let (sum, rays) = self.lobe(axis, n, 1.0, lobe, &s, depth, weight * m.ks, scratch, counters);
+            counters.reflected += rays;
+            out += m.ks * sum;
         }
 
         if m.transparent && m.kt != 0.0 && self.allowed(depth, weight * m.kt, counters) {
-            counters.refracted += 1;
             let eta = if !s.solid {
                 1.0
             } else if front {
@@ -222,16 +229,73 @@ impl Tracer<'_> {
             } else {
                 m.ior
             };
-            let r = match refract(ray.d, ns, eta) {
-                Some(t) => spawn(s.p, n, s.eps, t),
+            let (axis, side) = match refract(ray.d, ns, eta) {
+                Some(t) => (t, -1.0),
                 None => {
                     counters.total_internal += 1;
-                    spawn(s.p, n, s.eps, reflect(ray.d, ns).normalize())
+                    (reflect(ray.d, ns).normalize(), 1.0)
                 }
             };
-            out += m.kt * self.trace(&r, depth + 1, weight * m.kt, scratch, counters);
+            let lobe = self.blur_refraction.map(|jitter| (m.gloss, jitter));
+            let (sum, rays) = self.lobe(axis, n, side, lobe, &s, depth, weight * m.kt, scratch, counters);
+            counters.refracted += rays;
+            out += m.kt * sum;
         }
         out
+    }
+
+    /// The mean colour along `axis` (`lobe = None`) or over the Phong lobe
+    /// `cos^g` around it; `side` is +1 when the rays leave on the side of the
+    /// facing normal `n` (reflection), -1 when they pass through. The first
+    /// blurred bounce of a path takes `m x m` stratified samples (centres, or
+    /// jittered); bounces inside that fan take one each (the lobe axis, or
+    /// one jittered direction), so the ray tree does not grow as `m²` per
+    /// bounce. A sampled direction on the wrong side of the surface is
+    /// mirrored back across the tangent plane rather than dropped, so the
+    /// lobe's energy is kept (no darkening near grazing angles). Returns the
+    /// mean and the number of rays traced.
+    #[allow(clippy::too_many_arguments)]
+    fn lobe(
+        &self,
+        axis: DVec3,
+        n: DVec3,
+        side: f64,
+        lobe: Option<(f64, bool)>,
+        s: &super::world::Surface,
+        depth: u32,
+        weight: f64,
+        scratch: &mut Scratch,
+        counters: &mut Counters,
+    ) -> (DVec3, u64) {
+        let Some((g, jitter)) = lobe else {
+            let r = spawn(s.p, n, s.eps, axis);
+            return (self.trace(&r, depth + 1, weight, scratch, counters), 1);
+        };
+        let m = if scratch.fanned { 1 } else { self.gloss_per_axis.max(1) };
+        let was = scratch.fanned;
+        scratch.fanned = true;
+        let (a, b) = super::sampling::basis(axis);
+        let mut sum = DVec3::ZERO;
+        for sb in 0..m {
+            for sa in 0..m {
+                let dir = if m == 1 && !jitter {
+                    axis
+                } else {
+                    let (u1, u2) = super::sampling::stratum(sa, sb, m, jitter, &mut scratch.rng);
+                    let cos = u1.powf(1.0 / (g + 1.0));
+                    let sin = (1.0 - cos * cos).max(0.0).sqrt();
+                    let phi = std::f64::consts::TAU * u2;
+                    let mut d = cos * axis + sin * (phi.cos() * a + phi.sin() * b);
+                    if d.dot(n) * side < 0.0 {
+                        d -= 2.0 * d.dot(n) * n;
+                    }
+                    d.normalize()
+                };
+                sum += self.trace(&spawn(s.p, n, s.eps, dir), depth + 1, weight, scratch, counters);
+            }
+        }
+        scratch.fanned = was;
+        (sum / (m * m) as f64, (m * m) as u64)
     }
 }
 

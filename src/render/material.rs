@@ -23,6 +23,9 @@ pub struct Material {
     pub texture_scale: f64,
     /// Perturbs the shading normal when IsBumpMapped is 1.
     pub bump: Option<Bump>,
+    /// Phong exponent of blurred reflection and refraction: `gloss=`, else
+    /// the specular exponent.
+    pub gloss: f64,
 }
 
 impl Material {
@@ -36,6 +39,7 @@ impl Material {
         Material {
             texture: if m.texture_mapped { texture } else { None },
             texture_scale: a.texture_scale.unwrap_or(1.0),
+            gloss: a.gloss.unwrap_or(m.specular_exponent),
             bump: m.bump_mapped.then(|| Bump {
                 amplitude: a.bump_amplitude.unwrap_or(Bump::DEFAULT_AMPLITUDE),
                 period: a.bump_scale.unwrap_or(Bump::DEFAULT_PERIOD),

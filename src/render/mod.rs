@@ -66,6 +66,12 @@ pub struct RenderSettings {
     pub soft_shadows: Option<SoftShadows>,
     /// Depth of field (`None`: a pinhole at the eye).
     pub depth_of_field: Option<DepthOfField>,
+    /// Blurred reflection and refraction: `Some(jitter)` when on.
+    pub blurred_reflection: Option<bool>,
+    pub blurred_refraction: Option<bool>,
+    /// Glossy samples at the first blurred bounce of a path (rounded up to a
+    /// square).
+    pub gloss_samples: u32,
 }
 
 /// Area-light sampling: each light is a sphere of its radius whose
@@ -197,6 +203,15 @@ impl RenderSettings {
                 samples: scene.effects.samples.shadow.unwrap_or(SoftShadows::DEFAULT_SAMPLES),
                 jitter: scene.effects.soft_shadows_jitter,
             }),
+            blurred_reflection: scene
+                .effects
+                .blurred_reflection
+                .then_some(scene.effects.blurred_reflection_jitter),
+            blurred_refraction: scene
+                .effects
+                .blurred_refraction
+                .then_some(scene.effects.blurred_refraction_jitter),
+            gloss_samples: scene.effects.samples.gloss.unwrap_or(16),
             depth_of_field: (scene.effects.depth_of_field && scene.effects.aperture > 0.0).then(|| {
                 DepthOfField {
                     lens_diameter: scene.effects.focal_length / scene.effects.aperture,
@@ -231,6 +246,7 @@ impl RenderSettings {
         for (what, n) in [
             ("shadow", self.soft_shadows.map(|s| s.samples)),
             ("lens", self.depth_of_field.map(|d| d.samples)),
+            ("gloss", Some(self.gloss_samples)),
         ] {
             if let Some(n) = n.filter(|&n| n == 0 || n > 4096) {
                 return Err(RenderError::Samples { what, n, max: 4096 });
@@ -370,6 +386,9 @@ pub fn trace_image(
         max_depth: settings.max_depth,
         soft_shadows: settings.soft_shadows.map(|s| (sampling::per_axis(s.samples), s.jitter)),
         seed: settings.seed,
+        blur_reflection: settings.blurred_reflection,
+        blur_refraction: settings.blurred_refraction,
+        gloss_per_axis: sampling::per_axis(settings.gloss_samples),
     };
     let camera = world.camera;
     let aa = settings.aa;

@@ -93,11 +93,14 @@ pub struct Scratch {
     /// The random stream of the current pixel sample (seeded by pixel and
     /// sample, so the order threads take pixels in does not matter).
     pub rng: super::sampling::Rng,
+    /// Inside the fan of a blurred reflection or refraction: further glossy
+    /// bounces take one sample each instead of fanning out again.
+    pub fanned: bool,
 }
 
 impl Default for Scratch {
     fn default() -> Scratch {
-        Scratch { csg: CsgScratch::default(), rng: super::sampling::Rng::new(0, 0, 0) }
+        Scratch { csg: CsgScratch::default(), rng: super::sampling::Rng::new(0, 0, 0), fanned: false }
     }
 }
 

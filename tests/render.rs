@@ -733,3 +733,54 @@ fn blurred_mirror_widens_a_reflected_edge_as_the_exponent_falls() {
         "ramp widths: mirror {sharp}, gloss 2000 {narrow}, gloss 200 {wide}"
     );
 }
+
+// ---------------------------------------------------------------------------
+// The render plan
+
+#[test]
+fn plan_skips_what_cannot_change_the_image() {
+    let (_, base) = fixture("sphere");
+    let go = |scene: &Scene| {
+        let (settings, _) = RenderSettings::for_scene(scene, Some(64), Some(48)).unwrap();
+        render(scene, &settings, &|_| {}).unwrap()
+    };
+    let hard = go(&base);
+    let on = |what: &str, r: &scenetool::render::Rendered| {
+        r.plan.items.iter().find(|i| i.what == what).unwrap().runs
+    };
+
+    // Soft shadows with a light of radius 0: skipped, the same image.
+    let mut scene = base.clone();
+    scene.effects.soft_shadows = true;
+    scene.lights[0].radius = Some(0.0);
+    let r = go(&scene);
+    assert!(!on("soft shadows", &r));
+    assert!(r.image == hard.image && r.stats.rays.shadow == hard.stats.rays.shadow);
+
+    // A lens so small its largest circle of confusion is far under 0.1 px.
+    let mut scene = base.clone();
+    scene.effects.depth_of_field = true;
+    scene.effects.focal_length = 1e-6;
+    scene.effects.aperture = 8.0;
+    scene.effects.focus_distance = 1.0;
+    let r = go(&scene);
+    assert!(!on("depth of field", &r));
+    assert!(r.image == hard.image);
+    // A real lens runs.
+    scene.effects.focal_length = 1.0;
+    let r = go(&scene);
+    assert!(on("depth of field", &r));
+    assert!(r.image != hard.image);
+
+    // Blurred reflection with no reflective object: skipped.
+    let mut scene = base.clone();
+    scene.effects.blurred_reflection = true;
+    let r = go(&scene);
+    assert!(!on("blurred reflection", &r) && r.image == hard.image);
+    // No lights: no shadow rays at all.
+    let mut scene = base.clone();
+    scene.lights.clear();
+    let r = go(&scene);
+    assert!(!on("shadow rays", &r));
+    assert_eq!(r.stats.rays.shadow, 0);
+}

@@ -111,6 +111,9 @@ pub struct RenderArgs {
     /// Print ray counts, phase times and the NaN/Inf sample count.
     #[arg(long)]
     pub stats: bool,
+    /// Print the render plan: which effects ran, which were skipped and why.
+    #[arg(long)]
+    pub plan: bool,
     /// Anti-aliasing: n for n x n samples per pixel (1 = off); overrides the
     /// scene's AA flag and `aa_samples=`.
     #[arg(long, value_name = "N")]

@@ -128,6 +128,9 @@ pub fn run(args: RenderArgs) -> Result<Outcome, Failure> {
     let write_time = write_start.elapsed();
 
     println!("wrote {} ({}x{})", output.display(), settings.width, settings.height);
+    if args.plan || args.stats {
+        print!("plan:\n{}", rendered.plan);
+    }
     if args.stats {
         print_stats(&rendered, &settings, scene.effects.adaptive_threshold, parse_time, write_time);
     }

@@ -33,6 +33,7 @@ pub mod integrator;
 pub mod light;
 pub mod material;
 pub mod parallel;
+pub mod plan;
 pub mod ray;
 pub mod sampling;
 pub mod texture;
@@ -328,6 +329,8 @@ pub struct RenderStats {
 pub struct Rendered {
     pub image: Image,
     pub stats: RenderStats,
+    /// Which effects ran and which were skipped, and why.
+    pub plan: plan::RenderPlan,
 }
 
 /// Renders `scene`. `progress(n)` is called (from worker threads) each time
@@ -346,7 +349,9 @@ pub fn render(
         let start = Instant::now();
         let world = world::World::build(scene, &settings.base_dir)?;
         let build_time = start.elapsed();
-        let (image, totals, trace_time) = trace_image(&world, settings, progress);
+        let mut effective = settings.clone();
+        let plan = plan::plan(scene, &world, &mut effective);
+        let (image, totals, trace_time) = trace_image(&world, &effective, progress);
         let c = totals.counters;
         let stats = RenderStats {
             rays: RayCounts {
@@ -367,7 +372,7 @@ pub fn render(
             primitives: world.leaves.len(),
             triangles: world.triangles,
         };
-        Ok(Rendered { image, stats })
+        Ok(Rendered { image, stats, plan })
     })
 }
 

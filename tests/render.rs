@@ -784,3 +784,30 @@ fn plan_skips_what_cannot_change_the_image() {
     assert!(!on("shadow rays", &r));
     assert_eq!(r.stats.rays.shadow, 0);
 }
+
+#[test]
+fn every_accelerator_gives_the_image_of_none() {
+    use scenetool::render::Accel;
+    let mut scenes: Vec<(String, Scene)> = std::fs::read_dir(root().join("fixtures/valid/render"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .map(|p| (p.display().to_string(), parse(&std::fs::read_to_string(&p).unwrap())))
+        .collect();
+    for name in ["fixtures/showcase.scene", "fixtures/valid/every-object.scene"] {
+        scenes.push((name.into(), parse(&std::fs::read_to_string(root().join(name)).unwrap())));
+    }
+    for (name, mut scene) in scenes {
+        scene.effects.octree_max_per_leaf = 1;
+        let (mut s, _) = RenderSettings::for_scene(&scene, Some(48), Some(36)).unwrap();
+        s.base_dir = root().join("fixtures/valid");
+        let mut images = Vec::new();
+        for accel in [Accel::None, Accel::Bvh, Accel::Octree, Accel::Scene] {
+            s.accel = accel;
+            images.push(render(&scene, &s, &|_| {}).unwrap());
+        }
+        for (k, r) in images.iter().enumerate().skip(1) {
+            assert!(r.image == images[0].image, "{name}: accelerator {k} differs from none");
+            assert_eq!(r.stats.rays, images[0].stats.rays, "{name}");
+        }
+    }
+}

@@ -135,9 +135,21 @@ pub struct RenderArgs {
     /// Glossy samples at the first blurred reflection or refraction of a path.
     #[arg(long, value_name = "N")]
     pub gloss_samples: Option<u32>,
+    /// Scene-level accelerator: `scene` (octree when the scene's flag is 1,
+    /// else BVH), `octree`, `bvh`, or `none` (test every object).
+    #[arg(long, value_enum, default_value_t = AccelArg::Scene)]
+    pub accel: AccelArg,
     /// Seed of every random sample (jitter); same seed, same image.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum AccelArg {
+    Scene,
+    Octree,
+    Bvh,
+    None,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]

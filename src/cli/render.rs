@@ -86,6 +86,12 @@ pub fn run(args: RenderArgs) -> Result<Outcome, Failure> {
         super::AaModeArg::Full => scenetool::render::AaMode::Full,
     };
     settings.seed = args.seed;
+    settings.accel = match args.accel {
+        super::AccelArg::Scene => scenetool::render::Accel::Scene,
+        super::AccelArg::Octree => scenetool::render::Accel::Octree,
+        super::AccelArg::Bvh => scenetool::render::Accel::Bvh,
+        super::AccelArg::None => scenetool::render::Accel::None,
+    };
     if let (Some(n), Some(soft)) = (args.shadow_samples, settings.soft_shadows.as_mut()) {
         soft.samples = n;
     }

@@ -73,6 +73,7 @@ pub struct RenderSettings {
     /// Glossy samples at the first blurred bounce of a path (rounded up to a
     /// square).
     pub gloss_samples: u32,
+    pub accel: Accel,
 }
 
 /// Area-light sampling: each light is a sphere of its radius whose
@@ -213,6 +214,7 @@ impl RenderSettings {
                 .blurred_refraction
                 .then_some(scene.effects.blurred_refraction_jitter),
             gloss_samples: scene.effects.samples.gloss.unwrap_or(16),
+            accel: Accel::Scene,
             depth_of_field: (scene.effects.depth_of_field && scene.effects.aperture > 0.0).then(|| {
                 DepthOfField {
                     lens_diameter: scene.effects.focal_length / scene.effects.aperture,
@@ -258,6 +260,22 @@ impl RenderSettings {
         }
         Ok(())
     }
+}
+
+/// How the scene's top-level objects are searched (polyhedra keep their own
+/// BVH whatever this says; unbounded objects are always a separate list).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Accel {
+    /// The scene's choice: the octree when its octree flag is 1, else the
+    /// BVH. (Issue 4 suggested a plain list when the flag is 0; every
+    /// accelerator gives the same image, and a list would make each
+    /// unflagged scene of many objects slow for nothing.)
+    #[default]
+    Scene,
+    Octree,
+    Bvh,
+    /// Test every object for every ray (the reference for the others).
+    None,
 }
 
 /// Why a render could not run.
@@ -347,7 +365,7 @@ pub fn render(
         .map_err(|e| RenderError::Threads(e.to_string()))?;
     pool.install(|| {
         let start = Instant::now();
-        let world = world::World::build(scene, &settings.base_dir)?;
+        let world = world::World::build_with(scene, &settings.base_dir, settings.accel)?;
         let build_time = start.elapsed();
         let mut effective = settings.clone();
         let plan = plan::plan(scene, &world, &mut effective);

@@ -180,15 +180,16 @@ pub fn plan(scene: &Scene, world: &World, settings: &mut RenderSettings) -> Rend
     let bumped = materials.iter().filter(|m| m.bump.is_some()).count();
     item("textures", textured > 0, format!("{textured} primitive(s)"));
     item("bump maps", bumped > 0, format!("{bumped} primitive(s)"));
-    item(
-        "octree",
-        false,
-        if scene.effects.octree {
-            "the scene asks for one; this renderer always uses its BVH (same image)".into()
-        } else {
-            "off; the BVH is used".into()
-        },
-    );
+    let (runs, why) = match &world.accel {
+        super::world::SceneAccel::Octree(tree) => {
+            (true, format!("{} nodes over {} bounded object(s)", tree.len(), world.bounded.len()))
+        }
+        super::world::SceneAccel::Bvh => {
+            (false, format!("BVH over {} bounded object(s)", world.bounded.len()))
+        }
+        super::world::SceneAccel::List => (false, format!("plain list of {} object(s)", world.bounded.len())),
+    };
+    item("octree", runs, why);
     RenderPlan { items }
 }
 
@@ -199,8 +200,7 @@ fn depth_range(world: &World) -> (f64, f64) {
     let eye = world.camera.eye;
     let view = -b.n * world.viewport.eye_vcs.z.signum();
     let (mut near, mut far) = (f64::INFINITY, 0.0f64);
-    for node in world.bvh.nodes.iter().filter(|n| n.count > 0) {
-        let bb = node.aabb();
+    for bb in world.bounded.iter().filter_map(|&o| world.top_bounds(o)) {
         for k in 0..8 {
             let c = glam::DVec3::new(
                 if k & 1 == 0 { bb.min[0] } else { bb.max[0] },

@@ -44,6 +44,14 @@ pub enum Top {
     Csg(u32),
 }
 
+/// The search structure over the bounded top-level objects.
+#[derive(Debug)]
+pub enum SceneAccel {
+    Bvh,
+    Octree(super::accel::Octree),
+    List,
+}
+
 /// Everything a ray needs, in render-ready form.
 #[derive(Debug)]
 pub struct World {
@@ -51,8 +59,10 @@ pub struct World {
     pub meshes: Vec<Mesh>,
     pub csgs: Vec<CsgTree>,
     pub objects: Vec<Top>,
-    /// BVH over `bounded` (its `order` indexes that list).
+    /// BVH over `bounded` (its `order` indexes that list); empty unless
+    /// `accel` is [`SceneAccel::Bvh`].
     pub bvh: Bvh<f64>,
+    pub accel: SceneAccel,
     /// Top-level objects with finite bounds, as indices into `objects`.
     pub bounded: Vec<u32>,
     pub unbounded: Vec<u32>,
@@ -96,11 +106,18 @@ pub struct Scratch {
     /// Inside the fan of a blurred reflection or refraction: further glossy
     /// bounces take one sample each instead of fanning out again.
     pub fanned: bool,
+    /// Objects an any-hit octree traversal has already seen.
+    pub seen: Vec<u32>,
 }
 
 impl Default for Scratch {
     fn default() -> Scratch {
-        Scratch { csg: CsgScratch::default(), rng: super::sampling::Rng::new(0, 0, 0), fanned: false }
+        Scratch {
+            csg: CsgScratch::default(),
+            rng: super::sampling::Rng::new(0, 0, 0),
+            fanned: false,
+            seen: Vec::new(),
+        }
     }
 }
 
@@ -193,6 +210,11 @@ impl World {
     /// Converts a scene (runs on the current rayon pool: meshes build in
     /// parallel). Texture files are resolved against `base_dir`.
     pub fn build(scene: &Scene, base_dir: &Path) -> Result<World, RenderError> {
+        World::build_with(scene, base_dir, super::Accel::Scene)
+    }
+
+    /// [`World::build`] with a chosen scene-level accelerator.
+    pub fn build_with(scene: &Scene, base_dir: &Path, accel: super::Accel) -> Result<World, RenderError> {
         let camera = Camera::new(&scene.viewport).map_err(RenderError::Viewport)?;
         let mut b = Builder {
             leaves: Vec::new(),
@@ -278,13 +300,26 @@ impl World {
                 None => unbounded.push(i as u32),
             }
         }
-        let bvh = Bvh::build(&boxes);
+        let use_octree = match accel {
+            super::Accel::Scene => scene.effects.octree,
+            super::Accel::Octree => true,
+            _ => false,
+        };
+        let (bvh, accel) = if use_octree {
+            let max = scene.effects.octree_max_per_leaf.max(1) as usize;
+            (Bvh::default(), SceneAccel::Octree(super::accel::Octree::build(&boxes, max)))
+        } else if accel == super::Accel::None {
+            (Bvh::default(), SceneAccel::List)
+        } else {
+            (Bvh::build(&boxes), SceneAccel::Bvh)
+        };
         Ok(World {
             leaves,
             meshes,
             csgs,
             objects,
             bvh,
+            accel,
             bounded,
             unbounded,
             materials,
@@ -297,6 +332,14 @@ impl World {
             threshold: scene.effects.adaptive_threshold,
             triangles,
         })
+    }
+
+    /// World bounds of a top-level object (`None` when unbounded).
+    pub fn top_bounds(&self, object: u32) -> Option<Aabb<f64>> {
+        match self.objects[object as usize] {
+            Top::Leaf(l) => self.leaves[l as usize].bounds,
+            Top::Csg(c) => self.csgs[c as usize].bounds,
+        }
     }
 
     /// The ray in a leaf's object space (direction not renormalised).
@@ -313,16 +356,30 @@ impl World {
         let mut best: Option<Hit> = None;
         let mut t_max = t_max;
         let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
-        self.bvh.traverse(&br, t_min, t_max, |first, end, t_max| {
-            for k in first..end {
-                let object = self.bounded[self.bvh.order[k] as usize];
-                if let Some(h) = self.hit_object(object, ray, t_min, *t_max, scratch) {
-                    *t_max = h.t;
-                    best = Some(h);
-                }
+        let mut visit = |object: u32, t_max: &mut f64| {
+            if let Some(h) = self.hit_object(object, ray, t_min, *t_max, scratch) {
+                *t_max = h.t;
+                best = Some(h);
             }
             false
-        });
+        };
+        match &self.accel {
+            SceneAccel::Bvh => self.bvh.traverse(&br, t_min, t_max, |first, end, t_max| {
+                for k in first..end {
+                    visit(self.bounded[self.bvh.order[k] as usize], t_max);
+                }
+                false
+            }),
+            SceneAccel::Octree(tree) => {
+                tree.traverse(&br, t_min, t_max, |i, t| visit(self.bounded[i as usize], t))
+            }
+            SceneAccel::List => {
+                let mut t = t_max;
+                for &object in &self.bounded {
+                    visit(object, &mut t);
+                }
+            }
+        }
         if let Some(h) = best {
             t_max = h.t;
         }
@@ -381,15 +438,37 @@ impl World {
     pub fn transmission(&self, ray: &Ray, t_max: f64, scratch: &mut Scratch) -> f64 {
         let mut s = 1.0;
         let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
-        self.bvh.traverse(&br, 0.0, t_max, |first, end, _| {
-            for k in first..end {
-                let object = self.bounded[self.bvh.order[k] as usize];
-                if self.attenuate(object, ray, t_max, scratch, &mut s) {
-                    return true;
+        match &self.accel {
+            SceneAccel::Bvh => self.bvh.traverse(&br, 0.0, t_max, |first, end, _| {
+                for k in first..end {
+                    let object = self.bounded[self.bvh.order[k] as usize];
+                    if self.attenuate(object, ray, t_max, scratch, &mut s) {
+                        return true;
+                    }
+                }
+                false
+            }),
+            SceneAccel::Octree(tree) => {
+                // An object can sit in several leaves: attenuate once.
+                let mut seen = std::mem::take(&mut scratch.seen);
+                seen.clear();
+                tree.traverse(&br, 0.0, t_max, |i, _| {
+                    if seen.contains(&i) {
+                        return false;
+                    }
+                    seen.push(i);
+                    self.attenuate(self.bounded[i as usize], ray, t_max, scratch, &mut s)
+                });
+                scratch.seen = seen;
+            }
+            SceneAccel::List => {
+                for &object in &self.bounded {
+                    if self.attenuate(object, ray, t_max, scratch, &mut s) {
+                        break;
+                    }
                 }
             }
-            false
-        });
+        }
         if s > 0.0 {
             for &object in &self.unbounded {
                 if self.attenuate(object, ray, t_max, scratch, &mut s) {

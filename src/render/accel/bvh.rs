@@ -117,7 +117,11 @@ impl<R: Real> Node<R> {
         let tz1 = (b[1 - nz][2] - r.o[2]) * r.inv_d[2];
         let near = fmax(tx0, fmax(ty0, fmax(tz0, t_min)));
         let far = fmin(tx1, fmin(ty1, tz1));
-        let far = fmin(far + far.abs() * R::SLAB_SLACK, t_max);
+        // Widen away from zero; written so an infinite `far` (a parallel
+        // ray outside the slab) stays infinite instead of becoming NaN.
+        let widened =
+            if far >= R::ZERO { far * (R::ONE + R::SLAB_SLACK) } else { far * (R::ONE - R::SLAB_SLACK) };
+        let far = fmin(widened, t_max);
         if near <= far { Some(near) } else { None }
     }
 }
@@ -572,5 +576,20 @@ mod tests {
         let b = Bvh::build(&input);
         assert_eq!(a.order, b.order);
         assert_eq!(a.nodes.len(), b.nodes.len());
+    }
+}
+
+#[cfg(test)]
+mod slab_tests {
+    use super::*;
+
+    #[test]
+    fn a_parallel_ray_beside_a_box_misses_it() {
+        let node = Node::leaf(&Aabb { min: [0.0f64, 0.0, 0.0], max: [1.0, 1.0, 1.0] }, 0, 1);
+        // Along x, above the box: the y slab gives (-inf, -inf).
+        assert!(node.hit(&BoxRay::new([-1.0, 3.0, 0.5], [1.0, 0.0, 0.0]), 0.0, f64::INFINITY).is_none());
+        assert!(node.hit(&BoxRay::new([-1.0, 0.5, 0.5], [1.0, 0.0, 0.0]), 0.0, f64::INFINITY).is_some());
+        // Below it (the +inf side) as well.
+        assert!(node.hit(&BoxRay::new([-1.0, -3.0, 0.5], [1.0, 0.0, 0.0]), 0.0, f64::INFINITY).is_none());
     }
 }

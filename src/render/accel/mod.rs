@@ -11,11 +11,13 @@
 //!   origin to `f32`.
 
 pub mod bvh;
+pub mod octree;
 
 use std::fmt::Debug;
 use std::ops::{Add, Div, Mul, Sub};
 
 pub use bvh::{Aabb, BoxRay, Bvh, Node};
+pub use octree::Octree;
 
 /// The scalar a BVH is built and traversed in (`f32` or `f64`).
 pub trait Real:

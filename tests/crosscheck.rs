@@ -52,3 +52,127 @@ fn povray_side_renders_fixtures_at_the_requested_size() {
         a.pixels.iter().map(|p| p.map(|c| (c * 65535.0) as u16)).collect();
     assert!(distinct.len() > 50);
 }
+
+/// What the suite demands of a fixture. Deterministic features must reach
+/// PSNR >= 35 dB with at most 1% of pixels beyond 8/255; every other entry
+/// has its reason in docs/convert.md ("Cross-check against POV-Ray").
+enum Expect {
+    Within {
+        min_psnr: f64,
+        max_bad: f64,
+    },
+    /// Rendered and reported, not asserted.
+    Excluded(&'static str),
+}
+
+const DETERMINISTIC: Expect = Expect::Within { min_psnr: 35.0, max_bad: 0.01 };
+
+fn expectation(name: &str) -> Expect {
+    match name {
+        "export/textures.scene" => Expect::Excluded("the built-in tracer does not map textures yet"),
+        "export/bump.scene" => Expect::Excluded("the built-in tracer has no bump maps yet"),
+        "export/soft-shadows.scene" => Expect::Excluded("the built-in tracer has no soft shadows yet"),
+        "export/depth-of-field.scene" => Expect::Excluded("the built-in tracer has no depth of field yet"),
+        "valid/every-object.scene" => Expect::Excluded(
+            "uses every effect, including blurred reflection and refraction, which POV-Ray cannot express",
+        ),
+        _ => DETERMINISTIC,
+    }
+}
+
+fn builtin_render(scene: &scenetool::Scene, scene_dir: &Path, width: u32) -> RgbImage {
+    let (mut settings, _) = scenetool::render::RenderSettings::for_scene(scene, Some(width), None).unwrap();
+    settings.base_dir = scene_dir.to_path_buf();
+    let rendered = scenetool::render::render(scene, &settings, &|_| {}).unwrap();
+    RgbImage::new(rendered.image.width, rendered.image.height, rendered.image.pixels)
+}
+
+/// Every fixture of fixtures/valid and fixtures/export, rendered by both
+/// tracers at 96 pixels wide with AA off, compared against its tolerance.
+/// All fixtures are measured before any assertion, so one run reports them
+/// all.
+#[test]
+fn crosscheck_suite_over_the_fixtures() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
+    let mut files = common::scene_files(&root.join("valid"));
+    files.extend(common::scene_files(&root.join("export")));
+    files.sort();
+    let work = tempfile::tempdir().unwrap();
+    let mut report = Vec::new();
+    let mut failures = Vec::new();
+    for path in &files {
+        let name = path.strip_prefix(&root).unwrap().to_string_lossy().replace('\\', "/");
+        let mut scene = fixture_scene(path);
+        scene.effects.antialias = false;
+        let scene_dir = path.parent().unwrap();
+        let builtin = builtin_render(&scene, scene_dir, 96);
+        let exe = povray::find(None).expect("povray is not installed: run scripts/setup.d/povray.sh");
+        let job = PovRender {
+            executable: &exe,
+            width: builtin.width,
+            height: builtin.height,
+            antialias: false,
+            scene_dir,
+            work_dir: work.path(),
+            name: "suite",
+        };
+        let pov = povray::render(&scene, &PovOptions::default(), &job).unwrap().0;
+        let m = compare(&builtin, &pov).unwrap();
+        if let Some(out) = std::env::var_os("SCENETOOL_CROSSCHECK_OUT") {
+            let diff = scenetool::crosscheck::difference_image(&builtin, &pov).unwrap();
+            let side = scenetool::crosscheck::side_by_side(&[&builtin, &pov, &diff]);
+            side.to_rgb8()
+                .save(Path::new(&out).join(name.replace(".scene", ".png").replace('/', "_")))
+                .unwrap();
+        }
+        let line = format!(
+            "{name:36} PSNR {:6.2} dB  bad {:6.3}%  RMSE {:.5}",
+            m.psnr,
+            m.bad_pixels * 100.0,
+            m.rmse
+        );
+        match expectation(&name) {
+            Expect::Within { min_psnr, max_bad } => {
+                if m.psnr < min_psnr || m.bad_pixels > max_bad {
+                    failures.push(format!("{line}  (needs >= {min_psnr} dB, <= {}%)", max_bad * 100.0));
+                }
+                report.push(line);
+            }
+            Expect::Excluded(reason) => report.push(format!("{line}  (excluded: {reason})")),
+        }
+    }
+    println!("{}", report.join("\n"));
+    assert!(failures.is_empty(), "beyond tolerance:\n{}", failures.join("\n"));
+}
+
+/// `scenetool crosscheck`: exit 0 within tolerance, 1 beyond it, 2 without
+/// POV-Ray (with the install command in the message); all four images
+/// written.
+#[test]
+fn crosscheck_command_exit_statuses_and_outputs() {
+    use assert_cmd::Command;
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/export/primitives.scene");
+    let out = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        let mut cmd = Command::cargo_bin("scenetool").unwrap();
+        cmd.env("NO_COLOR", "1")
+            .arg("crosscheck")
+            .arg(&scene)
+            .args(["--width", "48", "--out"])
+            .arg(out.path());
+        cmd.args(extra);
+        cmd.assert()
+    };
+    let ok = run(&[]).code(0);
+    let stdout = String::from_utf8_lossy(&ok.get_output().stdout).to_string();
+    assert!(stdout.contains("PSNR") && stdout.contains("RMSE") && stdout.contains("bad pixels"), "{stdout}");
+    for file in ["builtin.png", "povray.png", "difference.png", "side-by-side.png", "povray.pov"] {
+        assert!(out.path().join(file).exists(), "{file} missing");
+    }
+    let side = image::open(out.path().join("side-by-side.png")).unwrap();
+    assert_eq!((side.width(), side.height()), (3 * 48 + 4, 36));
+    run(&["--max-rmse=-1"]).code(1);
+    let missing = run(&["--povray", "/no/such/povray"]).code(2);
+    let stderr = String::from_utf8_lossy(&missing.get_output().stderr).to_string();
+    assert!(stderr.contains("apt-get install -y povray"), "{stderr}");
+}

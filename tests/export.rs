@@ -387,12 +387,8 @@ mod cli {
     /// fixtures/valid and the cross-check scenes of fixtures/export.
     fn valid_fixtures() -> Vec<PathBuf> {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
-        let mut files: Vec<PathBuf> = ["valid", "export"]
-            .iter()
-            .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|e| e == "scene"))
-            .collect();
+        let mut files: Vec<PathBuf> = common::scene_files(&root.join("valid"));
+        files.extend(common::scene_files(&root.join("export")));
         files.sort();
         assert!(!files.is_empty());
         files

@@ -250,3 +250,21 @@ pub fn write_texture(path: &Path) {
     img.put_pixel(1, 1, image::Rgb([255, 255, 255]));
     img.save(path).unwrap();
 }
+
+/// Every `.scene` file under `dir`, recursively, sorted.
+pub fn scene_files(dir: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    let mut pending = vec![dir.to_path_buf()];
+    while let Some(d) = pending.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                pending.push(path);
+            } else if path.extension().is_some_and(|e| e == "scene") {
+                files.push(path);
+            }
+        }
+    }
+    files.sort();
+    files
+}

@@ -199,25 +199,32 @@ mod gltf_export {
     use std::path::Path;
     use std::process::Command;
 
-    /// Runs the Khronos validator through tests/node/validate.js; returns the
-    /// issues object.
-    pub(crate) fn validate_file(file: &Path) -> serde_json::Value {
-        validate(file)
-    }
-
-    fn validate(file: &Path) -> serde_json::Value {
+    /// Runs the Khronos validator through tests/node/validate.js on every
+    /// file in one node process; returns each file's issues object.
+    pub(crate) fn validate(files: &[&Path]) -> Vec<serde_json::Value> {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/node/validate.js");
         let modules = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/node/node_modules/gltf-validator");
         assert!(
             modules.exists(),
             "the glTF validator is not installed: run scripts/setup.d/gltf-validator.sh"
         );
-        let out = Command::new("node").arg(&script).arg(file).output().expect("node is not installed");
+        let out = Command::new("node").arg(&script).args(files).output().expect("node is not installed");
         let stdout = String::from_utf8_lossy(&out.stdout);
-        let issues: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|_| {
-            panic!("validator output: {stdout}\n{}", String::from_utf8_lossy(&out.stderr))
-        });
-        issues
+        let reports: Vec<serde_json::Value> = stdout
+            .lines()
+            .map(|line| {
+                serde_json::from_str(line).unwrap_or_else(|_| {
+                    panic!("validator output: {stdout}\n{}", String::from_utf8_lossy(&out.stderr))
+                })
+            })
+            .collect();
+        assert_eq!(
+            reports.len(),
+            files.len(),
+            "validator output: {stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        reports.into_iter().map(|r| r["issues"].clone()).collect()
     }
 
     fn write_both(dir: &Path, name: &str, scene: &Scene) -> (std::path::PathBuf, std::path::PathBuf) {
@@ -251,13 +258,15 @@ mod gltf_export {
     #[test]
     fn gltf_and_glb_pass_the_validator_without_errors_or_warnings() {
         let dir = tempfile::tempdir().unwrap();
+        let mut paths = Vec::new();
         for (name, scene) in scenes() {
             let (gltf_path, glb_path) = write_both(dir.path(), name, &scene);
-            for path in [gltf_path, glb_path] {
-                let issues = validate(&path);
-                assert_eq!(issues["numErrors"], 0, "{name}: {issues}");
-                assert_eq!(issues["numWarnings"], 0, "{name}: {issues}");
-            }
+            paths.extend([gltf_path, glb_path]);
+        }
+        let files: Vec<&Path> = paths.iter().map(|p| p.as_path()).collect();
+        for (path, issues) in paths.iter().zip(validate(&files)) {
+            assert_eq!(issues["numErrors"], 0, "{}: {issues}", path.display());
+            assert_eq!(issues["numWarnings"], 0, "{}: {issues}", path.display());
         }
     }
 
@@ -397,6 +406,7 @@ mod cli {
     #[test]
     fn every_valid_fixture_exports_renders_validates_and_is_deterministic() {
         let dir = tempfile::tempdir().unwrap();
+        let mut gltf_files = Vec::new();
         for fixture in valid_fixtures() {
             let stem = fixture.file_stem().unwrap().to_string_lossy().to_string();
             for ext in ["pov", "gltf", "glb"] {
@@ -439,8 +449,7 @@ mod cli {
                         .unwrap();
                     assert!(result.status.success(), "{stem}: {}", String::from_utf8_lossy(&result.stderr));
                 } else {
-                    let issues = gltf_export::validate_file(path);
-                    assert_eq!(issues["numErrors"], 0, "{stem}.{ext}: {issues}");
+                    gltf_files.push(path.clone());
                     // Re-import: every exported mesh comes back as one
                     // polyhedron with all of its triangles.
                     let (doc, _, _) = ::gltf::import(path).unwrap();
@@ -462,6 +471,10 @@ mod cli {
                     assert_eq!(faces, exported, "{stem}.{ext}");
                 }
             }
+        }
+        let files: Vec<&Path> = gltf_files.iter().map(|p| p.as_path()).collect();
+        for (path, issues) in gltf_files.iter().zip(gltf_export::validate(&files)) {
+            assert_eq!(issues["numErrors"], 0, "{}: {issues}", path.display());
         }
     }
 

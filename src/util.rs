@@ -23,7 +23,25 @@ pub fn write_atomic_with(
     let mut temp = tempfile::Builder::new().prefix(".scenetool-").suffix(".tmp").tempfile_in(dir)?;
     write(temp.as_file_mut())?;
     temp.as_file_mut().sync_all()?;
+    // Temporary files are created private (0600); the result should have
+    // the permissions the file had, or those of an ordinary new file.
+    match std::fs::metadata(path) {
+        Ok(existing) => temp.as_file().set_permissions(existing.permissions())?,
+        Err(_) => give_new_file_permissions(temp.as_file())?,
+    }
     temp.persist(path).map_err(|e| e.error)?;
+    Ok(())
+}
+
+#[cfg(unix)]
+fn give_new_file_permissions(file: &std::fs::File) -> std::io::Result<()> {
+    use std::os::unix::fs::PermissionsExt;
+    file.set_permissions(std::fs::Permissions::from_mode(0o644))
+}
+
+#[cfg(not(unix))]
+fn give_new_file_permissions(_file: &std::fs::File) -> std::io::Result<()> {
+    // Elsewhere temporary files already have ordinary permissions.
     Ok(())
 }
 
@@ -71,6 +89,21 @@ pub fn decode_text(bytes: &[u8]) -> Result<String, TextError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(unix)]
+    #[test]
+    fn atomic_writes_keep_or_give_ordinary_permissions() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.txt");
+        write_atomic(&path, b"one").unwrap();
+        assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o644);
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600)).unwrap();
+        write_atomic(&path, b"two").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"two");
+        assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o600);
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temporary file left behind");
+    }
 
     #[test]
     fn text_decoding_names_the_bad_position() {

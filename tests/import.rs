@@ -879,3 +879,35 @@ fn obj_to_scene_to_gltf_to_scene_keeps_positions() {
     let Some(assets) = assets() else { return };
     round_trip(&assets.join("obj/common-3d-test-models/stanford-bunny.obj"));
 }
+
+/// Every real asset that imports renders at once: no NaN or Inf sample, and
+/// the framing puts the mesh in view (pixels other than the background; for
+/// the solid models, a good share of the picture: sparse assets such as
+/// `issue-319-002.obj`, two slivers far apart, cover little by nature).
+#[test]
+fn every_imported_asset_renders_in_view_without_nan() {
+    let Some(dir) = assets() else { return };
+    let mut rendered = 0;
+    for path in files_with(&dir, &["obj", "gltf", "glb"]) {
+        let Ok(import) = import_default(&path) else { continue };
+        let scene = &import.scene;
+        let (mut settings, _) = scenetool::render::RenderSettings::for_scene(scene, Some(64), None).unwrap();
+        settings.threads = Some(1);
+        let out = scenetool::render::render(scene, &settings, &|_| {}).unwrap();
+        assert_eq!(out.stats.nonfinite_samples, 0, "{}", path.display());
+        let background = scene.background.as_vec3().to_array();
+        let covered = out.image.pixels.iter().filter(|p| **p != background).count();
+        let solid = ["stanford-bunny", "teapot", "Duck", "Box"]
+            .iter()
+            .any(|name| path.file_stem().is_some_and(|s| s.to_string_lossy().starts_with(name)));
+        let needed = if solid { out.image.pixels.len() / 40 } else { 1 };
+        assert!(
+            covered >= needed,
+            "{}: the mesh covers only {covered} of {} pixels",
+            path.display(),
+            out.image.pixels.len()
+        );
+        rendered += 1;
+    }
+    assert!(rendered >= 20, "only {rendered} assets rendered");
+}

@@ -172,6 +172,11 @@ fn crosscheck_command_exit_statuses_and_outputs() {
     let side = image::open(out.path().join("side-by-side.png")).unwrap();
     assert_eq!((side.width(), side.height()), (3 * 48 + 4, 36));
     run(&["--max-rmse=-1"]).code(1);
+    let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/invalid/radius.scene");
+    let mut cmd = Command::cargo_bin("scenetool").unwrap();
+    let refused =
+        cmd.env("NO_COLOR", "1").arg("crosscheck").arg(&bad).arg("--out").arg(out.path()).assert().code(2);
+    assert!(String::from_utf8_lossy(&refused.get_output().stderr).contains("scene::radius"));
     let missing = run(&["--povray", "/no/such/povray"]).code(2);
     let stderr = String::from_utf8_lossy(&missing.get_output().stderr).to_string();
     assert!(stderr.contains("apt-get install -y povray"), "{stderr}");

@@ -518,6 +518,10 @@ mod cli {
             .assert()
             .code(0);
         assert!(std::fs::read_to_string(&out).unwrap().starts_with("#version 3.7;"));
+        // A .gltf's buffer file is never overwritten silently either.
+        std::fs::write(dir.path().join("b.bin"), b"keep").unwrap();
+        scenetool().arg("convert").arg(&input).arg("-o").arg(dir.path().join("b.gltf")).assert().code(2);
+        assert_eq!(std::fs::read(dir.path().join("b.bin")).unwrap(), b"keep");
         // No extension to go by.
         scenetool().arg("convert").arg(&input).arg("-o").arg(dir.path().join("a.xyz")).assert().code(2);
     }

@@ -24,8 +24,9 @@ pub fn run(args: CrosscheckArgs) -> Result<Outcome, Failure> {
         _ => {
             let color = std::io::stderr().is_terminal();
             eprint!("{}", scenetool::diag::render_report(&parsed.diagnostics, &name, &source, color, 100));
-            eprintln!("error: {name} has errors; nothing was compared");
-            return Ok(Outcome::Findings);
+            // Exit 1 means "the renders differ"; a scene that cannot be
+            // rendered is a failure to run (exit 2).
+            return Err(miette!("{name} has errors; nothing was compared"));
         }
     };
     // Find POV-Ray before spending time on the built-in render.

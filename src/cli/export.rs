@@ -73,6 +73,13 @@ pub fn run(args: ConvertArgs) -> Result<Outcome, Failure> {
                         args.input.display()
                     ));
                 }
+                if bin_path.exists() && !args.force {
+                    return Err(miette!(
+                        help = "pass --force to overwrite it",
+                        "{} already exists",
+                        bin_path.display()
+                    ));
+                }
                 let json = export.to_gltf_json(&bin_name).into_diagnostic()?;
                 write(&bin_path, &export.buffer)?;
                 write(&output, json.as_bytes())?;

@@ -475,6 +475,7 @@ mod cli {
         let files: Vec<&Path> = gltf_files.iter().map(|p| p.as_path()).collect();
         for (path, issues) in gltf_files.iter().zip(gltf_export::validate(&files)) {
             assert_eq!(issues["numErrors"], 0, "{}: {issues}", path.display());
+            assert_eq!(issues["numWarnings"], 0, "{}: {issues}", path.display());
         }
     }
 

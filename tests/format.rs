@@ -4,7 +4,7 @@
 
 use scenetool::diag::render_report;
 use scenetool::export::scene::write_string;
-use scenetool::lint::check_source;
+use scenetool::lint::{check_source, check_source_in};
 use scenetool::syntax::parse_str;
 use std::path::{Path, PathBuf};
 
@@ -34,7 +34,7 @@ fn read(path: &Path) -> String {
 fn every_valid_fixture_lints_without_errors() {
     for path in fixtures("valid") {
         let source = read(&path);
-        let parsed = check_source(&source);
+        let parsed = check_source_in(&source, path.parent());
         let report = render_report(&parsed.diagnostics, &path.display().to_string(), &source, false, 80);
         assert!(!parsed.diagnostics.has_errors(), "{}:\n{report}", path.display());
         assert!(parsed.scene.is_some());
@@ -61,7 +61,7 @@ fn every_invalid_fixture_reports_its_code_and_matches_its_snapshot() {
         let stem = path.file_stem().unwrap().to_str().unwrap().to_string();
         let expected = format!("scene::{stem}");
         let source = read(&path);
-        let parsed = check_source(&source);
+        let parsed = check_source_in(&source, path.parent());
         assert!(
             parsed.diagnostics.iter().any(|d| d.code == expected),
             "{}: expected {expected}, got {:?}",

@@ -3,7 +3,7 @@
 
 use super::{Failure, LintArgs, Outcome, OutputFormat, read_source, use_color};
 use scenetool::diag::{render_report, to_json};
-use scenetool::lint::check_source;
+use scenetool::lint::check_source_in;
 use std::io::IsTerminal;
 
 pub fn run(args: LintArgs) -> Result<Outcome, Failure> {
@@ -20,7 +20,8 @@ pub fn run(args: LintArgs) -> Result<Outcome, Failure> {
                 continue;
             }
         };
-        let parsed = check_source(&source.text);
+        let base_dir = (path.as_os_str() != "-").then(|| path.parent().unwrap_or(std::path::Path::new(".")));
+        let parsed = check_source_in(&source.text, base_dir);
         let diagnostics = &parsed.diagnostics;
         match args.format {
             OutputFormat::Json => {

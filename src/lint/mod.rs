@@ -8,10 +8,11 @@
 //! `docs/format.md` repeats in its table of diagnostics.
 
 use crate::diag::{Diagnostic, Diagnostics};
-use crate::scene::spans::field;
+use crate::scene::spans::{AttributeOwner, field};
 use crate::scene::{Object, Scene, SceneSpans, Shape};
 use crate::span::Span;
 use crate::syntax::{Parsed, parse_str};
+use std::path::Path;
 
 /// A lint rule: the code it reports under and what it looks at.
 pub struct Rule {
@@ -61,13 +62,85 @@ pub const RULES: &[Rule] = &[
 
 /// Parses and lints a scene text: every diagnostic, sorted by position.
 pub fn check_source(source: &str) -> Parsed {
+    check_source_in(source, None)
+}
+
+/// [`check_source`] for a scene file in `base_dir`: also checks that the
+/// files the scene refers to (textures) exist there.
+pub fn check_source_in(source: &str, base_dir: Option<&Path>) -> Parsed {
     let mut parsed = parse_str(source);
     if let Some(scene) = &parsed.scene {
-        let found = lint(scene, &parsed.spans);
+        let mut found = lint(scene, &parsed.spans);
+        if let Some(dir) = base_dir {
+            found.extend(check_references(scene, &parsed.spans, dir));
+        }
         parsed.diagnostics.extend(found);
     }
     parsed.diagnostics.sort_by_position();
     parsed
+}
+
+/// Texture files a scene uses, resolved against the scene's folder: a
+/// missing file is an error (the render would fail after parsing), a path
+/// that leaves the folder a warning (the renderer refuses it unless
+/// `--allow-outside-paths` is given).
+pub fn check_references(scene: &Scene, spans: &SceneSpans, base_dir: &Path) -> Diagnostics {
+    let mut out = Diagnostics::default();
+    for (index, (object, _)) in objects(scene, spans).into_iter().enumerate() {
+        let Some(texture) = &object.attributes.texture else { continue };
+        if !object.material.texture_mapped {
+            continue;
+        }
+        let span = spans
+            .attributes
+            .iter()
+            .rev()
+            .find(|a| a.owner == AttributeOwner::Object(index) && a.key == "texture")
+            .map_or(Span::UNDEFINED, |a| a.span);
+        let relative = Path::new(texture);
+        if leaves_folder(relative) {
+            out.push(
+                Diagnostic::warning(
+                    "scene::texture_outside",
+                    format!("the texture `{texture}` is outside the scene's folder"),
+                )
+                .with_label(span, "texture")
+                .with_help(
+                    "render refuses it unless --allow-outside-paths is given; copy it next to the scene",
+                ),
+            );
+        }
+        let path = base_dir.join(relative);
+        if !path.is_file() {
+            out.push(
+                Diagnostic::error(
+                    "scene::texture_missing",
+                    format!("the texture file `{texture}` does not exist (relative to the scene's folder)"),
+                )
+                .with_label(span, "texture")
+                .with_help("texture paths are relative to the scene file's folder"),
+            );
+        }
+    }
+    out
+}
+
+/// Whether a relative reference can leave the folder it is resolved in.
+pub fn leaves_folder(path: &Path) -> bool {
+    use std::path::Component;
+    let mut depth: i64 = 0;
+    for component in path.components() {
+        match component {
+            Component::Prefix(_) | Component::RootDir => return true,
+            Component::ParentDir => depth -= 1,
+            Component::Normal(_) => depth += 1,
+            Component::CurDir => {}
+        }
+        if depth < 0 {
+            return true;
+        }
+    }
+    false
 }
 
 /// Runs every rule of [`RULES`] on a parsed scene.

@@ -4,7 +4,7 @@
 
 use scenetool::diag::render_report;
 use scenetool::export::scene::write_string;
-use scenetool::lint::{check_source, check_source_in};
+use scenetool::lint::check_source_in;
 use scenetool::syntax::parse_str;
 use std::path::{Path, PathBuf};
 

@@ -38,11 +38,15 @@ pub fn run(args: ConvertArgs) -> Result<Outcome, Failure> {
         .wrap_err_with(|| format!("cannot read {}", args.input.display()))?;
     let parsed = scenetool::syntax::parse_str(&source);
     let name = args.input.display().to_string();
+    let color = std::io::stderr().is_terminal();
+    // The parser's warnings (not lint's) are shown either way: they are
+    // about the scene the export is made from.
+    if !parsed.diagnostics.is_empty() {
+        eprint!("{}", scenetool::diag::render_report(&parsed.diagnostics, &name, &source, color, 100));
+    }
     let scene = match parsed.scene {
         Some(scene) if !parsed.diagnostics.has_errors() => scene,
         _ => {
-            let color = std::io::stderr().is_terminal();
-            eprint!("{}", scenetool::diag::render_report(&parsed.diagnostics, &name, &source, color, 100));
             eprintln!("error: {name} has errors; nothing was exported");
             return Ok(Outcome::Findings);
         }

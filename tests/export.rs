@@ -270,6 +270,27 @@ mod gltf_export {
         }
     }
 
+    /// The camera is the window's frustum for a centred eye, and the
+    /// smallest symmetric one containing the window for an off-centre eye.
+    #[test]
+    fn gltf_camera_is_fitted_to_the_window() {
+        let mut s = scene(vec![]);
+        let camera = |s: &Scene| {
+            let export = gltf::export(s, &GltfOptions::default()).unwrap();
+            let p = export.root.cameras[0].perspective.clone().unwrap();
+            (p.yfov as f64, p.aspect_ratio.unwrap() as f64, export.warnings)
+        };
+        let (yfov, aspect, warnings) = camera(&s);
+        assert!((yfov - 2.0 * (1.5f64 / 5.0).atan()).abs() < 1e-6);
+        assert!((aspect - 4.0 / 3.0).abs() < 1e-6);
+        assert!(!warnings.iter().any(|w| w.code == "gltf::oblique-camera"));
+        s.viewport.eye_vcs = DVec3::new(1.0, -0.5, 5.0);
+        let (yfov, aspect, warnings) = camera(&s);
+        assert!((yfov - 2.0 * (2.0f64 / 5.0).atan()).abs() < 1e-6);
+        assert!((aspect - 3.0 / 2.0).abs() < 1e-6);
+        assert!(warnings.iter().any(|w| w.code == "gltf::oblique-camera"));
+    }
+
     #[test]
     fn gltf_export_is_deterministic() {
         for (name, scene) in scenes() {

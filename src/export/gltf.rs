@@ -21,9 +21,9 @@
 //!   `KHR_materials_transmission` = kt and `KHR_materials_ior` when
 //!   transparent.
 //! - **Camera**: a symmetric perspective camera at the eye looking along
-//!   -VPN, `yfov` fitted to the window height, `aspectRatio` W/H; an
-//!   off-centre eye (oblique frustum) cannot be expressed and is warned
-//!   about. Lights: `KHR_lights_punctual` point lights.
+//!   -VPN, fitted to the window (`yfov` from H, `aspectRatio` W/H); an
+//!   off-centre eye (oblique frustum) cannot be expressed: the frustum is
+//!   widened to contain the window, with a warning. Lights: `KHR_lights_punctual` point lights.
 //!
 //! Output is deterministic: no timestamps, objects in file order.
 
@@ -228,15 +228,19 @@ impl Builder<'_> {
         if vp.eye_vcs.x != 0.0 || vp.eye_vcs.y != 0.0 {
             self.warnings.push(
                 "gltf::oblique-camera",
-                "the eye is off-centre (an oblique frustum): glTF cameras are symmetric, so the exported view is centred on the eye's axis",
+                "the eye is off-centre (an oblique frustum): glTF cameras are symmetric, so the exported view is centred on the eye's axis and widened to contain the whole window",
             );
         }
-        let yfov = 2.0 * (vp.height / 2.0 / ez).atan();
+        // The symmetric frustum around the eye's axis that just contains
+        // the window: for a centred eye, exactly the window.
+        let half_w = vp.width / 2.0 + vp.eye_vcs.x.abs();
+        let half_h = vp.height / 2.0 + vp.eye_vcs.y.abs();
+        let yfov = 2.0 * (half_h / ez).atan();
         let camera = json::Camera {
             name: Some("viewport".to_string()),
             orthographic: None,
             perspective: Some(json::camera::Perspective {
-                aspect_ratio: Some((vp.width / vp.height) as f32),
+                aspect_ratio: Some((half_w / half_h) as f32),
                 yfov: yfov as f32,
                 zfar: None,
                 znear: (ez * 0.01) as f32,

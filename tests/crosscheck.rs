@@ -61,6 +61,17 @@ enum Expect {
         min_psnr: f64,
         max_bad: f64,
     },
+    /// A fixture for one effect: held to the tolerance once the built-in
+    /// tracer implements the effect, which the suite probes by rendering
+    /// the scene again with the effect switched off (an identical image
+    /// means the tracer ignores it, and the fixture is reported, not
+    /// asserted).
+    Effect {
+        effect: &'static str,
+        disable: fn(&mut scenetool::Scene),
+        min_psnr: f64,
+        max_bad: f64,
+    },
     /// Rendered and reported, not asserted.
     Excluded(&'static str),
 }
@@ -68,15 +79,52 @@ enum Expect {
 const DETERMINISTIC: Expect = Expect::Within { min_psnr: 35.0, max_bad: 0.01 };
 
 fn expectation(name: &str) -> Expect {
+    fn untextured(s: &mut scenetool::Scene) {
+        for_each_object(s, |o| o.material.texture_mapped = false);
+    }
+    fn unbumped(s: &mut scenetool::Scene) {
+        for_each_object(s, |o| o.material.bump_mapped = false);
+    }
     match name {
-        "export/textures.scene" => Expect::Excluded("the built-in tracer does not map textures yet"),
-        "export/bump.scene" => Expect::Excluded("the built-in tracer has no bump maps yet"),
-        "export/soft-shadows.scene" => Expect::Excluded("the built-in tracer has no soft shadows yet"),
-        "export/depth-of-field.scene" => Expect::Excluded("the built-in tracer has no depth of field yet"),
+        "export/textures.scene" => {
+            Expect::Effect { effect: "texture mapping", disable: untextured, min_psnr: 35.0, max_bad: 0.01 }
+        }
+        // The bump mapping is approximate in POV-Ray (docs/convert.md), yet
+        // it stays within the deterministic tolerance on this fixture.
+        "export/bump.scene" => {
+            Expect::Effect { effect: "bump mapping", disable: unbumped, min_psnr: 35.0, max_bad: 0.01 }
+        }
+        // Stochastic: both sides sample the light (64 samples) and the lens
+        // (64) on different patterns. Provisional tolerances, to be
+        // replaced by measured ones once the built-in tracer has the effects.
+        "export/soft-shadows.scene" => Expect::Effect {
+            effect: "soft shadows",
+            disable: |s| s.effects.soft_shadows = false,
+            min_psnr: 30.0,
+            max_bad: 0.05,
+        },
+        "export/depth-of-field.scene" => Expect::Effect {
+            effect: "depth of field",
+            disable: |s| s.effects.depth_of_field = false,
+            min_psnr: 28.0,
+            max_bad: 0.10,
+        },
         "valid/every-object.scene" => Expect::Excluded(
             "uses every effect, including blurred reflection and refraction, which POV-Ray cannot express",
         ),
         _ => DETERMINISTIC,
+    }
+}
+
+/// Every object, CSG operands included.
+fn for_each_object(scene: &mut scenetool::Scene, mut f: impl FnMut(&mut scenetool::scene::Object)) {
+    let mut stack: Vec<&mut scenetool::scene::Object> = scene.objects.iter_mut().collect();
+    while let Some(object) = stack.pop() {
+        f(object);
+        if let scenetool::scene::Shape::Csg(csg) = &mut object.shape {
+            stack.push(&mut csg.left);
+            stack.push(&mut csg.right);
+        }
     }
 }
 
@@ -131,14 +179,29 @@ fn crosscheck_suite_over_the_fixtures() {
             m.bad_pixels * 100.0,
             m.rmse
         );
-        match expectation(&name) {
-            Expect::Within { min_psnr, max_bad } => {
+        let tolerance = match expectation(&name) {
+            Expect::Within { min_psnr, max_bad } => Ok((min_psnr, max_bad)),
+            Expect::Effect { effect, disable, min_psnr, max_bad } => {
+                let mut without = scene.clone();
+                disable(&mut without);
+                if compare(&builtin, &builtin_render(&without, scene_dir, 96)).unwrap().rmse == 0.0 {
+                    Err(format!(
+                        "the built-in tracer does not implement {effect} yet: its image is the same without it"
+                    ))
+                } else {
+                    Ok((min_psnr, max_bad))
+                }
+            }
+            Expect::Excluded(reason) => Err(reason.to_string()),
+        };
+        match tolerance {
+            Ok((min_psnr, max_bad)) => {
                 if m.psnr < min_psnr || m.bad_pixels > max_bad {
                     failures.push(format!("{line}  (needs >= {min_psnr} dB, <= {}%)", max_bad * 100.0));
                 }
                 report.push(line);
             }
-            Expect::Excluded(reason) => report.push(format!("{line}  (excluded: {reason})")),
+            Err(reason) => report.push(format!("{line}  (excluded: {reason})")),
         }
     }
     println!("{}", report.join("\n"));

@@ -911,3 +911,13 @@ fn every_imported_asset_renders_in_view_without_nan() {
     }
     assert!(rendered >= 20, "only {rendered} assets rendered");
 }
+
+/// Regression (fuzzing, gltf_import target): a primitive naming an accessor
+/// that does not exist made gltf-json's validation panic.
+#[test]
+fn gltf_primitive_with_a_missing_accessor_is_an_error() {
+    let path = fixtures().join("gltf/fuzz-missing-accessor.gltf");
+    let Err(error) = import_default(&path) else { panic!("an error, not a scene") };
+    let message = error.to_string();
+    assert!(message.contains("fuzz-missing-accessor.gltf") && message.contains("accessor 0"), "{message}");
+}

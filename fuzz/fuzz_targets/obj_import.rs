@@ -17,9 +17,9 @@ fuzz_target!(init: quiet_panics(), |data: &[u8]| {
 
 /// The importer turns panics inside tobj/gltf into errors with
 /// `catch_unwind` (tobj 4.0.5 overflows on some relative indices in debug
-/// builds). libFuzzer's panic hook would abort before that; a silent hook
-/// lets the importer's recovery run, while a panic that escapes the importer
-/// still aborts in the fuzz_target wrapper and counts as a crash.
+/// builds). libFuzzer's panic hook would abort before that; a hook that only
+/// prints lets the importer's recovery run, while a panic that escapes the
+/// importer still aborts in the fuzz_target wrapper and counts as a crash.
 fn quiet_panics() {
-    std::panic::set_hook(Box::new(|_| {}));
+    std::panic::set_hook(Box::new(|info| eprintln!("panic (caught or not): {info}")));
 }

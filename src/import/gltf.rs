@@ -35,6 +35,32 @@ fn gltf_error(path: &Path, message: impl Into<String>, help: Option<&str>) -> Im
     ImportError::Gltf { path: path.to_path_buf(), message: message.into(), help: help.map(str::to_string) }
 }
 
+/// Every accessor a mesh primitive names must exist: gltf-json 1.4.1's
+/// validation indexes `accessors` with a primitive's POSITION index without
+/// a bounds check and panics (found by `fuzz/fuzz_targets/gltf_import.rs`).
+fn check_accessor_references(path: &Path, root: &gltf::json::Root) -> Result<(), ImportError> {
+    let count = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let attributes = primitive.attributes.values().map(|a| a.value());
+            let indices = primitive.indices.iter().map(|a| a.value());
+            let targets = primitive.targets.iter().flatten().flat_map(|t| {
+                [&t.positions, &t.normals, &t.tangents].into_iter().flatten().map(|a| a.value())
+            });
+            if let Some(bad) = attributes.chain(indices).chain(targets).find(|&i| i >= count) {
+                return Err(gltf_error(
+                    path,
+                    format!(
+                        "invalid glTF: meshes[{m}].primitives[{p}] refers to accessor {bad}, but there are {count}"
+                    ),
+                    Some("check the file with the Khronos glTF-Validator"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Imports glTF or GLB bytes; `path` names them in messages and is the base
 /// for relative URIs.
 pub fn import_slice(path: &Path, bytes: &[u8], options: &ImportOptions) -> Result<Import, ImportError> {
@@ -55,7 +81,13 @@ pub fn import_slice(path: &Path, bytes: &[u8], options: &ImportOptions) -> Resul
     strip_supported_required(path, &mut value)?;
     let root: gltf::json::Root = serde_json::from_value(value)
         .map_err(|e| gltf_error(path, format!("not a glTF 2.0 document: {e}"), None))?;
-    let document = gltf::Document::from_json(root).map_err(|e| match e {
+    check_accessor_references(path, &root)?;
+    // gltf-json's validation itself indexes arrays unchecked in places; the
+    // check above covers the case fuzzing found, this catches the rest.
+    let validated = catch_unwind(AssertUnwindSafe(|| gltf::Document::from_json(root))).map_err(|_| {
+        gltf_error(path, "invalid glTF: the document's references are inconsistent".to_string(), None)
+    })?;
+    let document = validated.map_err(|e| match e {
         gltf::Error::Validation(errors) => {
             let list: Vec<String> = errors.iter().take(5).map(|(p, e)| format!("{p}: {e}")).collect();
             let more =

@@ -503,3 +503,284 @@ fn command_refuses_bad_input_with_status_2_and_lint_errors_with_1() {
     assert!(!dir.path().join("bad.png").exists());
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "nothing but bad.scene was written");
 }
+
+// ---------------------------------------------------------------------------
+// Textures and bump maps (docs/format.md 5.1, 5.2)
+
+/// A unit rectangle seen from straight above with the window in its plane,
+/// so pixel (i, j) of an n x n image is the floor point ((i + .5)/n, (j + .5)/n)
+/// = its (u, v). Ambient-only (ka 1, Ia 1): a pixel is exactly the colour C.
+fn textured_rect(attributes: &str) -> String {
+    let vp = "1 1   0 0 -1   0 1 0   0 0 5   0.5 0 0.5";
+    scene_text(
+        vp,
+        1.0,
+        &[],
+        &format!("3   0 0 1 1   1 0 0 0   1 0 0   0.8 0.6 0.4   0 1 0 1 0 {attributes}\n"),
+    )
+}
+
+#[test]
+fn checker_texture_lands_on_its_uv_squares() {
+    let scene = parse(&textured_rect(""));
+    let image = render_with(&scene, 64, Some(64), None);
+    let c = [0.8f32, 0.6, 0.4];
+    for j in 0..64 {
+        for i in 0..64 {
+            let odd = (i / 8 + j / 8) % 2 == 1;
+            let want = if odd { c.map(|x| x * 0.25) } else { c };
+            let got = image.get(i, j);
+            assert!((0..3).all(|k| (got[k] - want[k]).abs() < 1e-6), "({i}, {j}): {got:?} vs {want:?}");
+        }
+    }
+}
+
+#[test]
+fn image_texture_is_sampled_at_texel_centres() {
+    let dir = tempfile::tempdir().unwrap();
+    // 2 x 2: top row red, green; bottom row blue, white.
+    let png = image::RgbImage::from_raw(2, 2, vec![255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255]).unwrap();
+    png.save(dir.path().join("tex.png")).unwrap();
+    let scene = parse(&textured_rect("texture=\"tex.png\""));
+    let (mut settings, _) = RenderSettings::for_scene(&scene, Some(2), Some(2)).unwrap();
+    settings.base_dir = dir.path().to_path_buf();
+    let image = render(&scene, &settings, &|_| {}).unwrap().image;
+    // Pixel rows run along +z = +v; v = 0.25 is the texture's bottom row.
+    assert_eq!(image.get(0, 0), [0.0, 0.0, 1.0]);
+    assert_eq!(image.get(1, 0), [1.0, 1.0, 1.0]);
+    assert_eq!(image.get(0, 1), [1.0, 0.0, 0.0]);
+    assert_eq!(image.get(1, 1), [0.0, 1.0, 0.0]);
+    // A missing file is an error naming it, not a black object.
+    let scene = parse(&textured_rect("texture=\"missing.png\""));
+    let err = render(&scene, &settings, &|_| {}).unwrap_err().to_string();
+    assert!(err.contains("missing.png"), "{err}");
+}
+
+#[test]
+fn bump_map_changes_shading_but_not_the_silhouette() {
+    let body = |bump: u8| {
+        format!(
+            "1   0 0 20 1   0.1 0.8 0.3 0   0 {bump} 0   0.9 0.9 0.9   0 0 0 1   bump_amplitude=0.05 bump_scale=0.3\n"
+        )
+    };
+    let vp = "3 3   0 1 0   0 0 1   0 0 6   0 0 0";
+    let lights = [(1.0, DVec3::new(-3.0, 3.0, 6.0))];
+    let flat = render_with(&parse(&scene_text(vp, 0.2, &lights, &body(0))), 96, Some(96), None);
+    let bumpy = render_with(&parse(&scene_text(vp, 0.2, &lights, &body(1))), 96, Some(96), None);
+    let mask = |im: &Image| im.pixels.iter().map(|p| p.iter().any(|&v| v > 0.0)).collect::<Vec<_>>();
+    assert_eq!(mask(&flat), mask(&bumpy), "the silhouette moved");
+    let changed = flat.pixels.iter().zip(&bumpy.pixels).filter(|(a, b)| (a[0] - b[0]).abs() > 0.02).count();
+    let covered = mask(&flat).iter().filter(|&&m| m).count();
+    assert!(changed > covered / 4, "only {changed} of {covered} pixels changed");
+}
+
+// ---------------------------------------------------------------------------
+// Anti-aliasing
+
+/// A white half-plane x >= 10.3 / 16 seen from above (window in its plane,
+/// 16 x 16 pixels over the unit square): the edge crosses pixel column 10
+/// at 0.3 of its width.
+fn edge_scene() -> Scene {
+    let vp = "1 1   0 0 -1   0 1 0   0 0 5   0.5 0 0.5";
+    let edge = 10.3 / 16.0;
+    parse(&scene_text(vp, 1.0, &[], &format!("3   0 0 1 1   1 0 0 0   0 0 0   1 1 1   {edge} 10 -10 10 0\n")))
+}
+
+fn render_aa(
+    scene: &Scene,
+    n: u32,
+    jitter: bool,
+    mode: scenetool::render::AaMode,
+    threads: Option<usize>,
+) -> scenetool::render::Rendered {
+    let (mut s, _) = RenderSettings::for_scene(scene, Some(16), Some(16)).unwrap();
+    s.aa =
+        scenetool::render::AntiAliasing { samples: n, jitter, mode, ..scenetool::render::AntiAliasing::OFF };
+    s.threads = threads;
+    render(scene, &s, &|_| {}).unwrap()
+}
+
+#[test]
+fn anti_aliasing_ramps_an_edge_over_one_pixel() {
+    use scenetool::render::AaMode;
+    let scene = edge_scene();
+    let off = render_aa(&scene, 1, false, AaMode::Full, None).image;
+    assert_eq!((off.get(9, 5)[0], off.get(10, 5)[0]), (0.0, 1.0), "without AA the edge is a step");
+    // 4 x 4 regular samples in column 10 at x = 10.125, 10.375, ...: three of
+    // four columns of samples lie right of 10.3.
+    let full = render_aa(&scene, 4, false, AaMode::Full, None);
+    for y in 0..16 {
+        assert_eq!(
+            [full.image.get(9, y)[0], full.image.get(10, y)[0], full.image.get(11, y)[0]],
+            [0.0, 0.75, 1.0]
+        );
+    }
+    assert_eq!(full.stats.rays.primary, 16 * 16 * 16);
+    // Adaptive: the same image, refining only the edge column.
+    let adaptive = render_aa(&scene, 4, false, AaMode::Adaptive, None);
+    assert_eq!(adaptive.image, full.image);
+    assert_eq!(adaptive.stats.refined_pixels, 16);
+    assert_eq!(adaptive.stats.rays.primary, 16 * 16 * 4 + 16 * 12);
+}
+
+#[test]
+fn jittered_anti_aliasing_has_the_right_mean_and_is_seeded() {
+    use scenetool::render::AaMode;
+    let scene = edge_scene();
+    let a = render_aa(&scene, 8, true, AaMode::Full, Some(1)).image;
+    let b = render_aa(&scene, 8, true, AaMode::Full, Some(3)).image;
+    assert_eq!(a, b, "jitter must not depend on the thread count");
+    let column: Vec<f32> = (0..16).map(|y| a.get(10, y)[0]).collect();
+    let mean = column.iter().sum::<f32>() / 16.0;
+    assert!((mean - 0.7).abs() < 0.03, "mean coverage {mean}, true 0.7");
+    // Jitter gives per-pixel variation (noise), regular strata do not.
+    assert!(column.iter().any(|&v| v != column[0]));
+    let regular = render_aa(&scene, 8, false, AaMode::Full, None).image;
+    assert!((0..16).all(|y| regular.get(10, y)[0] == regular.get(10, 0)[0]));
+}
+
+// ---------------------------------------------------------------------------
+// Soft shadows and depth of field
+
+/// Where a row of values rises from `lo` to `hi` (fractions of the plateau
+/// `top`): the width in pixels between the first pixel above lo and the last
+/// one below hi.
+fn ramp_width(values: &[f32], top: f32, lo: f32, hi: f32) -> usize {
+    let first = values.iter().position(|&v| v > lo * top).unwrap();
+    let last = values.iter().rposition(|&v| v < hi * top).unwrap();
+    last + 1 - first
+}
+
+#[test]
+fn soft_shadow_penumbra_matches_similar_triangles() {
+    // Light of radius R = 1 at height H = 10 above (0, 0, 0); an opaque
+    // sheet at height h = 5 covering x < 0; the floor seen from above with
+    // the window in its plane (8 units over 160 pixels). The penumbra on the
+    // floor spans 2 R h / (H - h) = 2 units = 40 pixels.
+    // The eye is at height 3, below the sheet, so the sheet is not in view.
+    let vp = "8 8   0 0 -1   0 1 0   0 0 3   0 0 0";
+    let floor = "6   0 0 1 1   0 1 0 0   0 0 0   1 1 1   0 0 0   0 1 0\n";
+    let sheet = "3   0 0 1 1   0 1 0 0   0 0 0   1 1 1   -20 0 -20 20 5\n";
+    let mut text = scene_text(vp, 0.0, &[(1.0, DVec3::new(0.0, 10.0, 0.0))], &format!("{floor}{sheet}"));
+    // Soft shadows on (flag 11), with the light's radius.
+    text = text.replacen("0 1   0 0   0 0   0 0", "0 1   1 0   0 0   0 0 shadow_samples=400", 1);
+    text = text.replacen("0 10 0\n", "0 10 0 radius=1\n", 1);
+    let scene = parse(&text);
+    let image = render_with(&scene, 160, Some(160), None);
+    // Visibility S: divided by the same floor without the sheet (which
+    // removes the N.L falloff).
+    let open = render_with(&parse(&text.replace(sheet, "")), 160, Some(160), None);
+    let row: Vec<f32> = (0..160).map(|x| image.get(x, 80)[0] / open.get(x, 80)[0]).collect();
+    let top = 1.0;
+    let width = ramp_width(&row, top, 0.01, 0.99) as f64;
+    assert!((width - 40.0).abs() <= 0.2 * 40.0, "penumbra {width} px, similar triangles 40 px");
+    // Hard shadows (the flag off): a step.
+    let hard = render_with(&parse(&text.replacen("0 1   1 0", "0 1   0 0", 1)), 160, Some(160), None);
+    let hard_row: Vec<f32> = (0..160).map(|x| hard.get(x, 80)[0] / open.get(x, 80)[0]).collect();
+    assert!(ramp_width(&hard_row, top, 0.01, 0.99) <= 2);
+}
+
+#[test]
+fn depth_of_field_blurs_by_the_circle_of_confusion() {
+    // Eye 2 in front of a 2 x 2 window (200 px); lens f = 1, N = 2: D = 0.5;
+    // focus 3 beyond the window, i.e. 5 from the eye. Card A (white, x >= 0,
+    // y >= 0) at 5 from the eye is in focus; card B (x >= 0, y <= 0) at 10
+    // blurs to D e |zf - zo| / (zf zo) = 0.5 * 2 * 5 / 50 = 0.1 window units
+    // = 10 pixels.
+    let vp = "2 2   0 1 0   0 0 1   0 0 2   0 0 0";
+    let card = |z: f64, y0: f64, y1: f64| {
+        format!(
+            "3   0 0 1 1   1 0 0 0   0 0 1\n  1 0 0 0\n  0 0 1 0\n  0 1 0 {z}\n  0 0 0 1\n  1 1 1   0 40 {y0} {y1} 0\n"
+        )
+    };
+    let objects = format!("{}{}", card(-3.0, 0.0, 20.0), card(-8.0, -40.0, 0.0));
+    let text = scene_text(vp, 1.0, &[], &objects).replacen("0   0 0   0 0 0 0 0", "0   0 0   1 0 2 1 3", 1);
+    let text = text.replacen("0 0   0 0\n", "0 0   0 0 lens_samples=400\n", 1);
+    let scene = parse(&text);
+    let image = render_with(&scene, 200, Some(200), None);
+    let row = |y: u32| (0..200).map(|x| image.get(x, y)[0]).collect::<Vec<f32>>();
+    let sharp = ramp_width(&row(50), 1.0, 0.005, 0.995);
+    let blurred = ramp_width(&row(150), 1.0, 0.005, 0.995) as f64;
+    assert!(sharp <= 1, "the card in focus has a {sharp}-pixel edge");
+    assert!((blurred - 10.0).abs() <= 2.0, "blur {blurred} px, circle of confusion 10 px");
+}
+
+#[test]
+fn blurred_mirror_widens_a_reflected_edge_as_the_exponent_falls() {
+    // A mirror plane facing the eye reflects a wall behind the eye whose
+    // right half (x >= 0) is white: the reflected edge runs down the middle.
+    let vp = "2 2   0 1 0   0 0 1   0 0 5   0 0 0";
+    let objects = |gloss: f64| {
+        format!(
+            "6   1 0 10 1   0 0 1 0   0 0 0   1 1 1   0 0 -1   0 0 1 gloss={gloss}\n\
+             3   0 0 1 1   1 0 0 0   0 0 1\n  1 0 0 0\n  0 0 1 0\n  0 1 0 20\n  0 0 0 1\n  1 1 1   0 100 -100 100 0\n"
+        )
+    };
+    let width_for = |gloss: f64, blurred: bool| {
+        let mut text = scene_text(vp, 1.0, &[], &objects(gloss));
+        if blurred {
+            text = text.replacen("0 1   0 0   0 0   0 0", "0 1   0 0   1 0   0 0 gloss_samples=400", 1);
+        }
+        let image = render_with(&parse(&text), 100, Some(100), None);
+        let row: Vec<f32> = (0..100).map(|x| image.get(x, 50)[0]).collect();
+        ramp_width(&row, 1.0, 0.01, 0.99)
+    };
+    let sharp = width_for(100.0, false);
+    let (narrow, wide) = (width_for(2000.0, true), width_for(200.0, true));
+    assert!(sharp <= 1, "a plain mirror keeps the edge sharp ({sharp} px)");
+    assert!(
+        narrow > sharp && wide > narrow + 3,
+        "ramp widths: mirror {sharp}, gloss 2000 {narrow}, gloss 200 {wide}"
+    );
+}
+
+// ---------------------------------------------------------------------------
+// The render plan
+
+#[test]
+fn plan_skips_what_cannot_change_the_image() {
+    let (_, base) = fixture("sphere");
+    let go = |scene: &Scene| {
+        let (settings, _) = RenderSettings::for_scene(scene, Some(64), Some(48)).unwrap();
+        render(scene, &settings, &|_| {}).unwrap()
+    };
+    let hard = go(&base);
+    let on = |what: &str, r: &scenetool::render::Rendered| {
+        r.plan.items.iter().find(|i| i.what == what).unwrap().runs
+    };
+
+    // Soft shadows with a light of radius 0: skipped, the same image.
+    let mut scene = base.clone();
+    scene.effects.soft_shadows = true;
+    scene.lights[0].radius = Some(0.0);
+    let r = go(&scene);
+    assert!(!on("soft shadows", &r));
+    assert!(r.image == hard.image && r.stats.rays.shadow == hard.stats.rays.shadow);
+
+    // A lens so small its largest circle of confusion is far under 0.1 px.
+    let mut scene = base.clone();
+    scene.effects.depth_of_field = true;
+    scene.effects.focal_length = 1e-6;
+    scene.effects.aperture = 8.0;
+    scene.effects.focus_distance = 1.0;
+    let r = go(&scene);
+    assert!(!on("depth of field", &r));
+    assert!(r.image == hard.image);
+    // A real lens runs.
+    scene.effects.focal_length = 1.0;
+    let r = go(&scene);
+    assert!(on("depth of field", &r));
+    assert!(r.image != hard.image);
+
+    // Blurred reflection with no reflective object: skipped.
+    let mut scene = base.clone();
+    scene.effects.blurred_reflection = true;
+    let r = go(&scene);
+    assert!(!on("blurred reflection", &r) && r.image == hard.image);
+    // No lights: no shadow rays at all.
+    let mut scene = base.clone();
+    scene.lights.clear();
+    let r = go(&scene);
+    assert!(!on("shadow rays", &r));
+    assert_eq!(r.stats.rays.shadow, 0);
+}

@@ -74,6 +74,27 @@ pub fn run(args: RenderArgs) -> Result<Outcome, Failure> {
         settings.max_depth = depth;
     }
     settings.base_dir = base_dir;
+    if let Some(n) = args.aa_samples {
+        settings.aa.samples = n;
+    }
+    if args.aa_threshold.is_nan() || args.aa_threshold < 0.0 {
+        return Err(miette::miette!(code = "render::settings", "--aa-threshold must be a number >= 0"));
+    }
+    settings.aa.threshold = args.aa_threshold;
+    settings.aa.mode = match args.aa_mode {
+        super::AaModeArg::Adaptive => scenetool::render::AaMode::Adaptive,
+        super::AaModeArg::Full => scenetool::render::AaMode::Full,
+    };
+    settings.seed = args.seed;
+    if let (Some(n), Some(soft)) = (args.shadow_samples, settings.soft_shadows.as_mut()) {
+        soft.samples = n;
+    }
+    if let (Some(n), Some(dof)) = (args.lens_samples, settings.depth_of_field.as_mut()) {
+        dof.samples = n;
+    }
+    if let Some(n) = args.gloss_samples {
+        settings.gloss_samples = n;
+    }
     settings.validate().map_err(settings_error)?;
     if !args.quiet {
         for warning in &warnings {
@@ -107,6 +128,9 @@ pub fn run(args: RenderArgs) -> Result<Outcome, Failure> {
     let write_time = write_start.elapsed();
 
     println!("wrote {} ({}x{})", output.display(), settings.width, settings.height);
+    if args.plan || args.stats {
+        print!("plan:\n{}", rendered.plan);
+    }
     if args.stats {
         print_stats(&rendered, &settings, scene.effects.adaptive_threshold, parse_time, write_time);
     }
@@ -166,5 +190,16 @@ fn print_stats(r: &Rendered, s: &RenderSettings, threshold: f64, parse: Duration
         ms(st.trace_time),
         ms(write)
     );
+    if s.aa.samples > 1 {
+        let pixels = s.width as u64 * s.height as u64;
+        println!(
+            "anti-aliasing: {n}x{n} {}{}, {} of {pixels} pixels refined ({:.1}%)",
+            if s.aa.jitter { "jittered" } else { "regular" },
+            if s.aa.mode == scenetool::render::AaMode::Adaptive { ", adaptive" } else { ", full" },
+            st.refined_pixels,
+            100.0 * st.refined_pixels as f64 / pixels as f64,
+            n = s.aa.samples
+        );
+    }
     println!("non-finite samples: {}", st.nonfinite_samples);
 }

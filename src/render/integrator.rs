@@ -42,6 +42,8 @@ pub struct Counters {
     pub cut_by_threshold: u64,
     /// Secondary rays not traced because of the depth bound.
     pub cut_by_depth: u64,
+    /// Pixels refined by adaptive anti-aliasing.
+    pub refined_pixels: u64,
 }
 
 impl std::ops::Add for Counters {
@@ -55,6 +57,7 @@ impl std::ops::Add for Counters {
         self.total_internal += o.total_internal;
         self.cut_by_threshold += o.cut_by_threshold;
         self.cut_by_depth += o.cut_by_depth;
+        self.refined_pixels += o.refined_pixels;
         self
     }
 }
@@ -64,6 +67,14 @@ impl std::ops::Add for Counters {
 #[inline]
 pub fn offset(p: DVec3, n: DVec3, eps: f64) -> DVec3 {
     p + n * eps
+}
+
+/// A ray from a surface point in direction `d`, its origin moved off the
+/// surface to the side `d` leaves to (judged by the geometric normal `n`).
+#[inline]
+pub fn spawn(p: DVec3, n: DVec3, eps: f64, d: DVec3) -> Ray {
+    let side = if d.dot(n) >= 0.0 { n } else { -n };
+    Ray::new(offset(p, side, eps), d)
 }
 
 /// Mirror direction of `d` about `n`.
@@ -89,12 +100,31 @@ pub fn refract(d: DVec3, n: DVec3, eta: f64) -> Option<DVec3> {
 pub struct Tracer<'w> {
     pub world: &'w World,
     pub max_depth: u32,
+    /// Soft shadows: samples per axis on each light's disk, and jitter.
+    pub soft_shadows: Option<(u32, bool)>,
+    /// The render's seed (see [`super::sampling`]).
+    pub seed: u64,
+    /// Blurred reflection / refraction: `Some(jitter)` when on.
+    pub blur_reflection: Option<bool>,
+    pub blur_refraction: Option<bool>,
+    /// Glossy samples per axis at the first blurred bounce of a path.
+    pub gloss_per_axis: u32,
 }
 
 impl Tracer<'_> {
     /// The colour seen along a primary ray.
-    pub fn primary(&self, ray: &Ray, scratch: &mut Scratch, counters: &mut Counters) -> DVec3 {
+    /// `pixel` and `sample` seed the sample's random stream.
+    pub fn primary(
+        &self,
+        ray: &Ray,
+        pixel: u64,
+        sample: u64,
+        scratch: &mut Scratch,
+        counters: &mut Counters,
+    ) -> DVec3 {
         counters.primary += 1;
+        scratch.rng = super::sampling::Rng::new(self.seed ^ 0x005e_ed0f_9a7e, pixel, sample);
+        scratch.fanned = false;
         self.trace(ray, 0, 1.0, scratch, counters)
     }
 
@@ -130,9 +160,12 @@ impl Tracer<'_> {
         let s = w.surface(ray, &hit);
         let m = w.materials[s.material as usize];
         let front = s.n.dot(ray.d) < 0.0;
+        // n: geometric, facing the ray (offsets, which side a light is on);
+        // ns: the shading normal on the same side (differs under bump maps).
         let n = if front { s.n } else { -s.n };
+        let ns = if front { s.ns } else { -s.ns };
         let v = -ray.d;
-        let c = m.color;
+        let c = s.color;
         let mut out = m.ka * w.ambient * c;
 
         let shadow_origin = offset(s.p, n, s.eps);
@@ -143,28 +176,52 @@ impl Tracer<'_> {
                 continue;
             }
             let l = to / dist;
-            let ndl = n.dot(l);
-            if ndl <= 0.0 {
+            // A light behind the geometric surface is shadowed by it, bump
+            // map or not (bump maps change shading, never shadows).
+            if n.dot(l) <= 0.0 {
                 continue;
             }
-            counters.shadow += 1;
-            let vis = w.transmission(&Ray::new(shadow_origin, l), dist, scratch);
+            let ndl = ns.dot(l).max(0.0);
+            let vis = match self.soft_shadows {
+                Some((m, jitter)) if light.radius > 0.0 => {
+                    // The light's disk facing the point, sampled m x m.
+                    let (a, b) = super::sampling::basis(l);
+                    let mut sum = 0.0;
+                    for sb in 0..m {
+                        for sa in 0..m {
+                            let (u1, u2) = super::sampling::stratum(sa, sb, m, jitter, &mut scratch.rng);
+                            let (x, y) = super::sampling::concentric_disk(u1, u2);
+                            let target = light.position + light.radius * (x * a + y * b);
+                            let to = target - shadow_origin;
+                            let len = to.length();
+                            counters.shadow += 1;
+                            sum += w.transmission(&Ray::new(shadow_origin, to / len), len, scratch);
+                        }
+                    }
+                    sum / (m * m) as f64
+                }
+                _ => {
+                    counters.shadow += 1;
+                    w.transmission(&Ray::new(shadow_origin, l), dist, scratch)
+                }
+            };
             if vis <= 0.0 {
                 continue;
             }
-            let r = 2.0 * ndl * n - l;
+            let r = 2.0 * ns.dot(l) * ns - l;
             let spec = if m.ks != 0.0 { m.ks * r.dot(v).max(0.0).powf(m.exponent) } else { 0.0 };
             out += vis * light.intensity * (m.kd * ndl * c + DVec3::splat(spec));
         }
 
         if m.reflective && m.ks != 0.0 && self.allowed(depth, weight * m.ks, counters) {
-            counters.reflected += 1;
-            let r = Ray::new(offset(s.p, n, s.eps), reflect(ray.d, n).normalize());
-            out += m.ks * self.trace(&r, depth + 1, weight * m.ks, scratch, counters);
+            let lobe = self.blur_reflection.map(|jitter| (m.gloss, jitter));
+            let axis = reflect(ray.d, ns).normalize();
+            let (sum, rays) = self.lobe(axis, n, 1.0, lobe, &s, depth, weight * m.ks, scratch, counters);
+            counters.reflected += rays;
+            out += m.ks * sum;
         }
 
         if m.transparent && m.kt != 0.0 && self.allowed(depth, weight * m.kt, counters) {
-            counters.refracted += 1;
             let eta = if !s.solid {
                 1.0
             } else if front {
@@ -172,16 +229,73 @@ impl Tracer<'_> {
             } else {
                 m.ior
             };
-            let r = match refract(ray.d, n, eta) {
-                Some(t) => Ray::new(offset(s.p, -n, s.eps), t),
+            let (axis, side) = match refract(ray.d, ns, eta) {
+                Some(t) => (t, -1.0),
                 None => {
                     counters.total_internal += 1;
-                    Ray::new(offset(s.p, n, s.eps), reflect(ray.d, n).normalize())
+                    (reflect(ray.d, ns).normalize(), 1.0)
                 }
             };
-            out += m.kt * self.trace(&r, depth + 1, weight * m.kt, scratch, counters);
+            let lobe = self.blur_refraction.map(|jitter| (m.gloss, jitter));
+            let (sum, rays) = self.lobe(axis, n, side, lobe, &s, depth, weight * m.kt, scratch, counters);
+            counters.refracted += rays;
+            out += m.kt * sum;
         }
         out
+    }
+
+    /// The mean colour along `axis` (`lobe = None`) or over the Phong lobe
+    /// `cos^g` around it; `side` is +1 when the rays leave on the side of the
+    /// facing normal `n` (reflection), -1 when they pass through. The first
+    /// blurred bounce of a path takes `m x m` stratified samples (centres, or
+    /// jittered); bounces inside that fan take one each (the lobe axis, or
+    /// one jittered direction), so the ray tree does not grow as `m²` per
+    /// bounce. A sampled direction on the wrong side of the surface is
+    /// mirrored back across the tangent plane rather than dropped, so the
+    /// lobe's energy is kept (no darkening near grazing angles). Returns the
+    /// mean and the number of rays traced.
+    #[allow(clippy::too_many_arguments)]
+    fn lobe(
+        &self,
+        axis: DVec3,
+        n: DVec3,
+        side: f64,
+        lobe: Option<(f64, bool)>,
+        s: &super::world::Surface,
+        depth: u32,
+        weight: f64,
+        scratch: &mut Scratch,
+        counters: &mut Counters,
+    ) -> (DVec3, u64) {
+        let Some((g, jitter)) = lobe else {
+            let r = spawn(s.p, n, s.eps, axis);
+            return (self.trace(&r, depth + 1, weight, scratch, counters), 1);
+        };
+        let m = if scratch.fanned { 1 } else { self.gloss_per_axis.max(1) };
+        let was = scratch.fanned;
+        scratch.fanned = true;
+        let (a, b) = super::sampling::basis(axis);
+        let mut sum = DVec3::ZERO;
+        for sb in 0..m {
+            for sa in 0..m {
+                let dir = if m == 1 && !jitter {
+                    axis
+                } else {
+                    let (u1, u2) = super::sampling::stratum(sa, sb, m, jitter, &mut scratch.rng);
+                    let cos = u1.powf(1.0 / (g + 1.0));
+                    let sin = (1.0 - cos * cos).max(0.0).sqrt();
+                    let phi = std::f64::consts::TAU * u2;
+                    let mut d = cos * axis + sin * (phi.cos() * a + phi.sin() * b);
+                    if d.dot(n) * side < 0.0 {
+                        d -= 2.0 * d.dot(n) * n;
+                    }
+                    d.normalize()
+                };
+                sum += self.trace(&spawn(s.p, n, s.eps, dir), depth + 1, weight, scratch, counters);
+            }
+        }
+        scratch.fanned = was;
+        (sum / (m * m) as f64, (m * m) as u64)
     }
 }
 

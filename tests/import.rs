@@ -893,7 +893,10 @@ fn every_imported_asset_renders_in_view_without_nan() {
         let scene = &import.scene;
         let (mut settings, _) = scenetool::render::RenderSettings::for_scene(scene, Some(64), None).unwrap();
         settings.threads = Some(1);
-        let out = scenetool::render::render(scene, &settings, &|_| {}).unwrap();
+        // Texture paths are written relative to the model's folder.
+        settings.base_dir = path.parent().unwrap().to_path_buf();
+        let out = scenetool::render::render(scene, &settings, &|_| {})
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         assert_eq!(out.stats.nonfinite_samples, 0, "{}", path.display());
         let background = scene.background.as_vec3().to_array();
         let covered = out.image.pixels.iter().filter(|p| **p != background).count();

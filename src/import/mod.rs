@@ -18,9 +18,7 @@ mod paths;
 mod triangulate;
 
 use crate::diag::{Diagnostic, Diagnostics};
-use crate::scene::{
-    Effects, Light, Material, Object, ObjectAttributes, Polyhedron, SampleCounts, Scene, Shape, Viewport,
-};
+use crate::scene::{Effects, Light, Material, Object, ObjectAttributes, Polyhedron, Scene, Shape, Viewport};
 use glam::{DMat4, DVec3};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -396,24 +394,13 @@ fn default_effects(viewport: &Viewport, lo: DVec3, hi: DVec3) -> Effects {
         Some(b) => (viewport.origin - centre).dot(b.n).abs(),
         None => 1.0,
     };
+    // Effects stay off; the lens values are ready for a user who turns
+    // depth of field on (f/8, focused on the mesh's centre).
     Effects {
-        adaptive_threshold: 0.01,
-        antialias: false,
-        antialias_jitter: false,
-        depth_of_field: false,
-        depth_of_field_jitter: false,
         aperture: 8.0,
         focal_length: viewport.width * 0.1,
         focus_distance: focus.max(f64::MIN_POSITIVE),
-        octree: false,
-        octree_max_per_leaf: 8,
-        soft_shadows: false,
-        soft_shadows_jitter: false,
-        blurred_reflection: false,
-        blurred_reflection_jitter: false,
-        blurred_refraction: false,
-        blurred_refraction_jitter: false,
-        samples: SampleCounts::default(),
+        ..Effects::default()
     }
 }
 

@@ -106,6 +106,33 @@ pub struct Effects {
     pub samples: SampleCounts,
 }
 
+impl Default for Effects {
+    /// Every effect off, adaptive depth control at 0.01, octree leaves of 8:
+    /// a plain Whitted render. The lens values are 0, which only matters once
+    /// depth of field is switched on (it needs them > 0).
+    fn default() -> Self {
+        Effects {
+            adaptive_threshold: 0.01,
+            antialias: false,
+            antialias_jitter: false,
+            depth_of_field: false,
+            depth_of_field_jitter: false,
+            aperture: 0.0,
+            focal_length: 0.0,
+            focus_distance: 0.0,
+            octree: false,
+            octree_max_per_leaf: 8,
+            soft_shadows: false,
+            soft_shadows_jitter: false,
+            blurred_reflection: false,
+            blurred_reflection_jitter: false,
+            blurred_refraction: false,
+            blurred_refraction_jitter: false,
+            samples: SampleCounts::default(),
+        }
+    }
+}
+
 /// Optional per-effect sample counts (extension attributes of the effects
 /// block); `None` means "the renderer's default".
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

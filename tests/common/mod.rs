@@ -3,30 +3,12 @@
 #![allow(dead_code)]
 
 use glam::{DMat4, DVec3};
-use scenetool::scene::{Effects, Light, Material, Object, SampleCounts, Scene, Shape, Viewport};
+use scenetool::scene::{Effects, Light, Material, Object, Scene, Shape, Viewport};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 pub fn effects() -> Effects {
-    Effects {
-        adaptive_threshold: 0.0,
-        antialias: false,
-        antialias_jitter: false,
-        depth_of_field: false,
-        depth_of_field_jitter: false,
-        aperture: 0.0,
-        focal_length: 0.0,
-        focus_distance: 0.0,
-        octree: false,
-        octree_max_per_leaf: 8,
-        soft_shadows: false,
-        soft_shadows_jitter: false,
-        blurred_reflection: false,
-        blurred_reflection_jitter: false,
-        blurred_refraction: false,
-        blurred_refraction_jitter: false,
-        samples: SampleCounts::default(),
-    }
+    Effects { adaptive_threshold: 0.0, ..Effects::default() }
 }
 
 /// Looking down -z from (0, 0, 5) through a 4 x 3 window at the origin.

@@ -924,3 +924,13 @@ fn gltf_primitive_with_a_missing_accessor_is_an_error() {
     let message = error.to_string();
     assert!(message.contains("fuzz-missing-accessor.gltf") && message.contains("accessor 0"), "{message}");
 }
+
+/// Regression (fuzzing, gltf_import target): a GLB header declaring a total
+/// length below its own size made gltf's GLB reader overflow.
+#[test]
+fn glb_with_a_length_below_its_header_is_an_error() {
+    let path = fixtures().join("gltf/fuzz-glb-short-length.glb");
+    let Err(error) = import_default(&path) else { panic!("an error, not a scene") };
+    let message = error.to_string();
+    assert!(message.contains("fuzz-glb-short-length.glb") && message.contains("GLB"), "{message}");
+}

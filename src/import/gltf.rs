@@ -69,7 +69,22 @@ pub fn import_slice(path: &Path, bytes: &[u8], options: &ImportOptions) -> Resul
         _ => PathBuf::from("."),
     };
     let (json, blob): (Cow<[u8]>, Option<Vec<u8>>) = if bytes.starts_with(b"glTF") {
-        let glb = gltf::binary::Glb::from_slice(bytes)
+        // gltf 1.4.1 subtracts the header size from the declared length
+        // unchecked (found by fuzzing); refuse such headers first, and catch
+        // whatever else its chunk splitting may trip over.
+        if let Some(declared) = bytes.get(8..12).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])) {
+            if declared < 12 {
+                return Err(gltf_error(
+                    path,
+                    format!("not a valid GLB file: its header declares a total length of {declared} bytes"),
+                    None,
+                ));
+            }
+        }
+        let glb = catch_unwind(|| gltf::binary::Glb::from_slice(bytes))
+            .map_err(|_| {
+                gltf_error(path, "not a valid GLB file: inconsistent chunk lengths".to_string(), None)
+            })?
             .map_err(|e| gltf_error(path, format!("not a valid GLB file: {e}"), None))?;
         (glb.json, glb.bin.map(Cow::into_owned))
     } else {

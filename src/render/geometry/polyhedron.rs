@@ -38,6 +38,34 @@ impl MeshRay {
     }
 }
 
+/// How far rounding the ray origin to `f32` may have moved it (twice the
+/// actual rounding distance); `None` when `t_min < 0` (whole-line queries
+/// keep every crossing).
+#[inline]
+fn origin_skin(o: DVec3, t_min: f64) -> Option<f64> {
+    if t_min < 0.0 {
+        return None;
+    }
+    let o32 = DVec3::new(o.x as f32 as f64, o.y as f32 as f64, o.z as f32 as f64);
+    Some(2.0 * (o - o32).length())
+}
+
+/// Whether a hit at `t` could be the face the ray starts on: the origin's
+/// distance to the face's plane (`t |d.n|`) is within what rounding the
+/// origin to `f32` and translating the vertices to it in `f32` can make
+/// of a distance of 0. A ray starting on a face must not hit that face
+/// itself at a `t` made of rounding noise.
+#[inline]
+fn starts_on(tri: &[[f32; 3]; 3], o: DVec3, d: DVec3, t: f32, skin: Option<f64>) -> bool {
+    let Some(skin) = skin else { return false };
+    let v = |p: [f32; 3]| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+    let (a, b, c) = (v(tri[0]), v(tri[1]), v(tri[2]));
+    let reach = (a - o).abs().max((b - o).abs()).max((c - o).abs()).max_element();
+    let n = (b - a).cross(c - a);
+    let len = n.length();
+    len > 0.0 && (t as f64) * d.dot(n).abs() / len <= skin + 8.0 * f32::EPSILON as f64 * reach
+}
+
 impl Mesh {
     /// Builds the BVH on the current rayon pool. Faces with an index out of
     /// range (which a valid scene never has) are left out.
@@ -76,10 +104,14 @@ impl Mesh {
     pub fn first(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, u32)> {
         let r = MeshRay::new(o, d);
         let mut best: Option<(f32, u32)> = None;
+        let skin = origin_skin(o, t_min);
         let t_min = f32::from_f64_down(t_min);
         self.bvh.traverse(&r.boxes, t_min, f32::from_f64_up(t_max), |first, end, t_max| {
             for (i, tri) in self.tris[first..end].iter().enumerate() {
                 if let Some(h) = triangle::intersect(&r.woop, tri, t_min, *t_max) {
+                    if starts_on(tri, o, d, h.t, skin) {
+                        continue;
+                    }
                     *t_max = h.t;
                     best = Some((h.t, (first + i) as u32));
                 }
@@ -101,11 +133,15 @@ impl Mesh {
         mut f: impl FnMut(f64, u32) -> bool,
     ) {
         let r = MeshRay::new(o, d);
+        let skin = origin_skin(o, t_min);
         let t_min = f32::from_f64_down(t_min);
         let t_max = f32::from_f64_up(t_max);
         self.bvh.traverse(&r.boxes, t_min, t_max, |first, end, _| {
             for (i, tri) in self.tris[first..end].iter().enumerate() {
                 if let Some(h) = triangle::intersect(&r.woop, tri, t_min, t_max) {
+                    if starts_on(tri, o, d, h.t, skin) {
+                        continue;
+                    }
                     if f(h.t as f64, (first + i) as u32) {
                         return true;
                     }

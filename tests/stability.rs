@@ -1098,3 +1098,44 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// CSG of two spheres (union, intersection, difference) through
+    /// `World::intersect`: the hit lies on the combined surface (the
+    /// implicit function min / max / max(f1, -f2) is ~0 there), the normal
+    /// is unit length and is the radial direction of the sphere the point
+    /// lies on (reversed for the subtracted one), and no brute-force
+    /// crossing of the combined function precedes the hit.
+    #[test]
+    fn prop_csg_of_two_spheres(op in 0u32..3, c1 in vec3(-1.5..1.5), r1 in 0.3f64..1.5, c2 in vec3(-1.5..1.5),
+                               r2 in 0.3f64..1.5, o in vec3(-8.0..8.0), aim in vec3(-1.0..1.0)) {
+        let op = CsgOp::from_code(op as u64).unwrap();
+        let m = diffuse(DVec3::ONE);
+        let csg = obj(m.clone(), Shape::Csg(Box::new(Csg {
+            op,
+            left: obj(m.clone(), sphere_shape(c1, r1)),
+            right: obj(m.clone(), sphere_shape(c2, r2)),
+        })));
+        let world = world_of(vec![csg]);
+        let f = move |p: DVec3| {
+            let (f1, f2) = ((p - c1).length() - r1, (p - c2).length() - r2);
+            match op {
+                CsgOp::Union => f1.min(f2),
+                CsgOp::Intersection => f1.max(f2),
+                CsgOp::Difference => f1.max(-f2),
+            }
+        };
+        let d = (aim - o).normalize();
+        let got = hit(&world, o, d);
+        if let Some((_, s)) = &got {
+            assert_unit(s.n);
+            prop_assert!(f(s.p).abs() <= 1e-9, "point {} off the surface by {:e}", s.p, f(s.p));
+            let (f1, f2) = ((s.p - c1).length() - r1, (s.p - c2).length() - r2);
+            let radial = if f1.abs() <= f2.abs() { (s.p - c1).normalize() } else { (s.p - c2).normalize() };
+            prop_assert!(s.n.dot(radial).abs() > 1.0 - 1e-9, "normal {} not radial {}", s.n, radial);
+        }
+        check_solid(f, o, d, got.map(|h| h.0), 10.0, 1.0);
+    }
+}

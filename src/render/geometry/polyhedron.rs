@@ -61,9 +61,17 @@ fn starts_on(tri: &[[f32; 3]; 3], o: DVec3, d: DVec3, t: f32, skin: Option<f64>)
     let v = |p: [f32; 3]| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
     let (a, b, c) = (v(tri[0]), v(tri[1]), v(tri[2]));
     let reach = (a - o).abs().max((b - o).abs()).max((c - o).abs()).max_element();
+    // A point of a triangle that contains the origin is within sqrt(3)
+    // reach of it: farther hits (every hit of a ray from elsewhere, as a
+    // rule) are not the start face, and skip the plane test.
+    let t = t as f64;
+    let far = 2.0 * reach + skin;
+    if t * t * d.length_squared() > far * far {
+        return false;
+    }
     let n = (b - a).cross(c - a);
     let len = n.length();
-    len > 0.0 && (t as f64) * d.dot(n).abs() / len <= skin + 8.0 * f32::EPSILON as f64 * reach
+    len > 0.0 && t * d.dot(n).abs() / len <= skin + 8.0 * f32::EPSILON as f64 * reach
 }
 
 impl Mesh {

@@ -603,6 +603,7 @@ fn grazing_rays_at_cuboid_edges() {
         2.0,
     );
     let (left, right) = (img.get(15, 16), img.get(17, 16));
+    assert_ne!(left, [0.0, 0.0, 0.25], "the box is in view");
     for k in 0..3 {
         assert!((left[k] - right[k]).abs() < 1e-6, "the two faces at 45 degrees shade alike");
     }

@@ -33,8 +33,10 @@ pub mod integrator;
 pub mod light;
 pub mod material;
 pub mod parallel;
+pub mod plan;
 pub mod ray;
 pub mod sampling;
+pub mod texture;
 pub mod world;
 
 pub use film::{FileKind, Image, WriteError, write_image};
@@ -56,6 +58,89 @@ pub struct RenderSettings {
     /// Folder that relative file names in the scene (textures) resolve
     /// against: the scene file's folder.
     pub base_dir: PathBuf,
+    /// Anti-aliasing (the scene's effect, or the command line's override).
+    pub aa: AntiAliasing,
+    /// Seeds every random sample (jitter); the same seed gives the same
+    /// image on any number of threads.
+    pub seed: u64,
+    /// Soft shadows (`None`: point lights cast hard shadows).
+    pub soft_shadows: Option<SoftShadows>,
+    /// Depth of field (`None`: a pinhole at the eye).
+    pub depth_of_field: Option<DepthOfField>,
+    /// Blurred reflection and refraction: `Some(jitter)` when on.
+    pub blurred_reflection: Option<bool>,
+    pub blurred_refraction: Option<bool>,
+    /// Glossy samples at the first blurred bounce of a path (rounded up to a
+    /// square).
+    pub gloss_samples: u32,
+}
+
+/// Area-light sampling: each light is a sphere of its radius whose
+/// visibility is the mean over samples on its disk facing the point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SoftShadows {
+    /// Shadow rays per light (rounded up to a square, `m x m` strata).
+    pub samples: u32,
+    pub jitter: bool,
+}
+
+/// The thin lens of `docs/format.md`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DepthOfField {
+    /// Focal length / f-number.
+    pub lens_diameter: f64,
+    /// Distance of the plane in focus beyond the view plane.
+    pub focus_distance: f64,
+    /// Lens samples per pixel sample (rounded up to a square).
+    pub samples: u32,
+    pub jitter: bool,
+}
+
+impl SoftShadows {
+    pub const DEFAULT_SAMPLES: u32 = 16;
+}
+
+impl DepthOfField {
+    pub const DEFAULT_SAMPLES: u32 = 16;
+}
+
+/// How pixels are sampled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AntiAliasing {
+    /// n for n x n samples per pixel; 1 = one sample at the pixel centre.
+    pub samples: u32,
+    /// One uniformly random point per stratum instead of its centre.
+    pub jitter: bool,
+    pub mode: AaMode,
+    /// Adaptive mode: a pixel is refined to all n x n samples only when its
+    /// four corner samples differ by more than this in some channel.
+    pub threshold: f64,
+}
+
+impl AntiAliasing {
+    /// The default `aa_samples`.
+    pub const DEFAULT_SAMPLES: u32 = 3;
+    /// The default contrast threshold (linear units; about 5/255).
+    pub const DEFAULT_THRESHOLD: f64 = 0.02;
+    /// Largest accepted n.
+    pub const MAX_SAMPLES: u32 = 64;
+
+    /// Off: one sample per pixel, at its centre.
+    pub const OFF: AntiAliasing = AntiAliasing {
+        samples: 1,
+        jitter: false,
+        mode: AaMode::Adaptive,
+        threshold: Self::DEFAULT_THRESHOLD,
+    };
+}
+
+/// Whether every pixel gets all n x n samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AaMode {
+    /// Four corner samples first; the rest only where they disagree.
+    Adaptive,
+    /// All n x n samples everywhere.
+    Full,
 }
 
 impl RenderSettings {
@@ -105,6 +190,37 @@ impl RenderSettings {
             threads: None,
             max_depth: scene.effects.samples.max_depth.unwrap_or(Self::DEFAULT_MAX_DEPTH),
             base_dir: PathBuf::from("."),
+            aa: if scene.effects.antialias {
+                AntiAliasing {
+                    samples: scene.effects.samples.antialias.unwrap_or(AntiAliasing::DEFAULT_SAMPLES),
+                    jitter: scene.effects.antialias_jitter,
+                    ..AntiAliasing::OFF
+                }
+            } else {
+                AntiAliasing::OFF
+            },
+            seed: 0,
+            soft_shadows: scene.effects.soft_shadows.then(|| SoftShadows {
+                samples: scene.effects.samples.shadow.unwrap_or(SoftShadows::DEFAULT_SAMPLES),
+                jitter: scene.effects.soft_shadows_jitter,
+            }),
+            blurred_reflection: scene
+                .effects
+                .blurred_reflection
+                .then_some(scene.effects.blurred_reflection_jitter),
+            blurred_refraction: scene
+                .effects
+                .blurred_refraction
+                .then_some(scene.effects.blurred_refraction_jitter),
+            gloss_samples: scene.effects.samples.gloss.unwrap_or(16),
+            depth_of_field: (scene.effects.depth_of_field && scene.effects.aperture > 0.0).then(|| {
+                DepthOfField {
+                    lens_diameter: scene.effects.focal_length / scene.effects.aperture,
+                    focus_distance: scene.effects.focus_distance,
+                    samples: scene.effects.samples.lens.unwrap_or(DepthOfField::DEFAULT_SAMPLES),
+                    jitter: scene.effects.depth_of_field_jitter,
+                }
+            }),
         };
         settings.validate()?;
         Ok((settings, warnings))
@@ -120,6 +236,22 @@ impl RenderSettings {
         }
         if self.threads == Some(0) {
             return Err(RenderError::Threads("0 threads were asked for; use at least 1".into()));
+        }
+        if self.aa.samples == 0 || self.aa.samples > AntiAliasing::MAX_SAMPLES {
+            return Err(RenderError::Samples {
+                what: "anti-aliasing",
+                n: self.aa.samples,
+                max: AntiAliasing::MAX_SAMPLES,
+            });
+        }
+        for (what, n) in [
+            ("shadow", self.soft_shadows.map(|s| s.samples)),
+            ("lens", self.depth_of_field.map(|d| d.samples)),
+            ("gloss", Some(self.gloss_samples)),
+        ] {
+            if let Some(n) = n.filter(|&n| n == 0 || n > 4096) {
+                return Err(RenderError::Samples { what, n, max: 4096 });
+            }
         }
         if self.max_depth > Self::MAX_MAX_DEPTH {
             return Err(RenderError::MaxDepth { depth: self.max_depth, limit: Self::MAX_MAX_DEPTH });
@@ -141,6 +273,10 @@ pub enum RenderError {
     SingularTransform { object: usize },
     #[error("could not start the worker threads: {0}")]
     Threads(String),
+    #[error("{n} {what} samples is outside 1..={max}")]
+    Samples { what: &'static str, n: u32, max: u32 },
+    #[error("cannot load the texture `{}`: {message}", path.display())]
+    Texture { path: PathBuf, message: String },
     #[error("a maximum depth of {depth} is above the limit of {limit}")]
     MaxDepth { depth: u32, limit: u32 },
 }
@@ -172,6 +308,9 @@ pub struct RenderStats {
     pub cut_by_threshold: u64,
     /// Secondary rays not traced because of the maximum depth.
     pub cut_by_max_depth: u64,
+    /// Pixels that adaptive anti-aliasing refined to all n x n samples (all
+    /// of them in full mode).
+    pub refined_pixels: u64,
     /// Pixels with a NaN or infinite value (written as black; should be 0).
     pub nonfinite_samples: u64,
     /// Building the render-ready scene (BVHs, matrices).
@@ -190,6 +329,8 @@ pub struct RenderStats {
 pub struct Rendered {
     pub image: Image,
     pub stats: RenderStats,
+    /// Which effects ran and which were skipped, and why.
+    pub plan: plan::RenderPlan,
 }
 
 /// Renders `scene`. `progress(n)` is called (from worker threads) each time
@@ -206,9 +347,11 @@ pub fn render(
         .map_err(|e| RenderError::Threads(e.to_string()))?;
     pool.install(|| {
         let start = Instant::now();
-        let world = world::World::build(scene)?;
+        let world = world::World::build(scene, &settings.base_dir)?;
         let build_time = start.elapsed();
-        let (image, totals, trace_time) = trace_image(&world, settings, progress);
+        let mut effective = settings.clone();
+        let plan = plan::plan(scene, &world, &mut effective);
+        let (image, totals, trace_time) = trace_image(&world, &effective, progress);
         let c = totals.counters;
         let stats = RenderStats {
             rays: RayCounts {
@@ -220,6 +363,7 @@ pub fn render(
             },
             cut_by_threshold: c.cut_by_threshold,
             cut_by_max_depth: c.cut_by_depth,
+            refined_pixels: c.refined_pixels,
             nonfinite_samples: totals.nonfinite,
             build_time,
             trace_time,
@@ -228,7 +372,7 @@ pub fn render(
             primitives: world.leaves.len(),
             triangles: world.triangles,
         };
-        Ok(Rendered { image, stats })
+        Ok(Rendered { image, stats, plan })
     })
 }
 
@@ -242,10 +386,98 @@ pub fn trace_image(
     let start = Instant::now();
     let (w, h) = (settings.width, settings.height);
     let mut image = Image::new(w, h);
-    let tracer = integrator::Tracer { world, max_depth: settings.max_depth };
+    let tracer = integrator::Tracer {
+        world,
+        max_depth: settings.max_depth,
+        soft_shadows: settings.soft_shadows.map(|s| (sampling::per_axis(s.samples), s.jitter)),
+        seed: settings.seed,
+        blur_reflection: settings.blurred_reflection,
+        blur_refraction: settings.blurred_refraction,
+        gloss_per_axis: sampling::per_axis(settings.gloss_samples),
+    };
     let camera = world.camera;
+    let aa = settings.aa;
+    let n = aa.samples.max(1);
+    let seed = settings.seed;
+    // Depth of field: lens basis, diameter, and the focus plane as the
+    // parameter along the pinhole ray from the eye through the window
+    // (window at t = 1; the focus plane is `focus_distance` beyond it, on
+    // the side away from the eye).
+    let vp = &world.viewport;
+    let dof = settings.depth_of_field.filter(|d| d.lens_diameter > 0.0).map(|d| {
+        let ez = vp.eye_vcs.z;
+        (d, 1.0 + d.focus_distance / ez.abs(), sampling::per_axis(d.samples))
+    });
+    let basis = vp.basis();
+    // One pixel sample (window point s, t): a pinhole ray, or the mean over
+    // the lens.
+    let sample_window =
+        |s: f64, t: f64, pixel: u64, sample: u64, scratch: &mut world::Scratch, counters: &mut Counters| {
+            let pinhole = camera.ray(s, t);
+            let Some((d, t_focus, m)) = dof else {
+                return tracer.primary(&pinhole, pixel, sample, scratch, counters);
+            };
+            let Some(b) = basis else { return tracer.primary(&pinhole, pixel, sample, scratch, counters) };
+            let focus = camera.eye + t_focus * (camera.window_point(s, t) - camera.eye);
+            let mut lens_rng = sampling::Rng::new(seed ^ 0x1e25, pixel, sample);
+            let mut sum = glam::DVec3::ZERO;
+            for lb in 0..m {
+                for la in 0..m {
+                    let (u1, u2) = sampling::stratum(la, lb, m, d.jitter, &mut lens_rng);
+                    let (x, y) = sampling::concentric_disk(u1, u2);
+                    let origin = camera.eye + 0.5 * d.lens_diameter * (x * b.u + y * b.v);
+                    let ray = ray::Ray::new(origin, (focus - origin).normalize());
+                    sum += tracer.primary(
+                        &ray,
+                        pixel,
+                        sample * (m * m) as u64 + (lb * m + la) as u64,
+                        scratch,
+                        counters,
+                    );
+                }
+            }
+            sum / (m * m) as f64
+        };
     let totals = parallel::render_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
-        tracer.primary(&camera.pixel_ray(i, j, w, h), scratch, counters)
+        let pixel = j as u64 * w as u64 + i as u64;
+        if n == 1 {
+            let (s, t) = ((i as f64 + 0.5) / w as f64, (j as f64 + 0.5) / h as f64);
+            return sample_window(s, t, pixel, 0, scratch, counters);
+        }
+        // Sample of stratum (a, b): its centre, or one random point in it.
+        let mut sample = |a: u32, b: u32, counters: &mut Counters| {
+            let (da, db) = if aa.jitter {
+                let mut rng = sampling::Rng::new(settings.seed, pixel, (b * n + a) as u64);
+                (rng.next_f64(), rng.next_f64())
+            } else {
+                (0.5, 0.5)
+            };
+            let s = (i as f64 + (a as f64 + da) / n as f64) / w as f64;
+            let t = (j as f64 + (b as f64 + db) / n as f64) / h as f64;
+            sample_window(s, t, pixel, (b * n + a) as u64, scratch, counters)
+        };
+        let last = n - 1;
+        let corners = [(0, 0), (last, 0), (0, last), (last, last)];
+        let mut sum = glam::DVec3::ZERO;
+        let (mut lo, mut hi) = (glam::DVec3::splat(f64::INFINITY), glam::DVec3::splat(f64::NEG_INFINITY));
+        for &(a, b) in &corners {
+            let c = sample(a, b, counters);
+            sum += c;
+            lo = lo.min(c);
+            hi = hi.max(c);
+        }
+        if aa.mode == AaMode::Adaptive && (hi - lo).max_element() <= aa.threshold {
+            return sum / 4.0;
+        }
+        counters.refined_pixels += 1;
+        for b in 0..n {
+            for a in 0..n {
+                if !corners.contains(&(a, b)) {
+                    sum += sample(a, b, counters);
+                }
+            }
+        }
+        sum / (n * n) as f64
     });
     (image, totals, start.elapsed())
 }

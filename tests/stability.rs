@@ -166,7 +166,11 @@ fn hit(world: &World, o: DVec3, d: DVec3) -> Option<(f64, Surface)> {
 }
 
 fn world_of(objects: Vec<Object>) -> World {
-    World::build(&scene(viewport(DVec3::new(0.0, 0.0, 10.0), 4.0, 2.0), vec![], objects)).unwrap()
+    World::build(
+        &scene(viewport(DVec3::new(0.0, 0.0, 10.0), 4.0, 2.0), vec![], objects),
+        std::path::Path::new("."),
+    )
+    .unwrap()
 }
 
 fn assert_close(got: f64, want: f64, tol: f64, what: &str) {
@@ -487,7 +491,7 @@ fn scaled_and_translated_scenes_render_the_same() {
     // both lights (nothing stands between), so its value is ka Ia C plus
     // the two Lambert and Phong terms, computed here from the geometry.
     let sc = test_scene(1.0, DVec3::ZERO);
-    let cam = World::build(&sc).unwrap().camera;
+    let cam = World::build(&sc, std::path::Path::new(".")).unwrap().camera;
     let ray = cam.pixel_ray(2, n - 3, n, n);
     let t = -ray.o.y / ray.d.y;
     let q = ray.o + t * ray.d;

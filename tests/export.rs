@@ -199,25 +199,32 @@ mod gltf_export {
     use std::path::Path;
     use std::process::Command;
 
-    /// Runs the Khronos validator through tests/node/validate.js; returns the
-    /// issues object.
-    pub(crate) fn validate_file(file: &Path) -> serde_json::Value {
-        validate(file)
-    }
-
-    fn validate(file: &Path) -> serde_json::Value {
+    /// Runs the Khronos validator through tests/node/validate.js on every
+    /// file in one node process; returns each file's issues object.
+    pub(crate) fn validate(files: &[&Path]) -> Vec<serde_json::Value> {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/node/validate.js");
         let modules = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/node/node_modules/gltf-validator");
         assert!(
             modules.exists(),
             "the glTF validator is not installed: run scripts/setup.d/gltf-validator.sh"
         );
-        let out = Command::new("node").arg(&script).arg(file).output().expect("node is not installed");
+        let out = Command::new("node").arg(&script).args(files).output().expect("node is not installed");
         let stdout = String::from_utf8_lossy(&out.stdout);
-        let issues: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|_| {
-            panic!("validator output: {stdout}\n{}", String::from_utf8_lossy(&out.stderr))
-        });
-        issues
+        let reports: Vec<serde_json::Value> = stdout
+            .lines()
+            .map(|line| {
+                serde_json::from_str(line).unwrap_or_else(|_| {
+                    panic!("validator output: {stdout}\n{}", String::from_utf8_lossy(&out.stderr))
+                })
+            })
+            .collect();
+        assert_eq!(
+            reports.len(),
+            files.len(),
+            "validator output: {stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        reports.into_iter().map(|r| r["issues"].clone()).collect()
     }
 
     fn write_both(dir: &Path, name: &str, scene: &Scene) -> (std::path::PathBuf, std::path::PathBuf) {
@@ -251,14 +258,37 @@ mod gltf_export {
     #[test]
     fn gltf_and_glb_pass_the_validator_without_errors_or_warnings() {
         let dir = tempfile::tempdir().unwrap();
+        let mut paths = Vec::new();
         for (name, scene) in scenes() {
             let (gltf_path, glb_path) = write_both(dir.path(), name, &scene);
-            for path in [gltf_path, glb_path] {
-                let issues = validate(&path);
-                assert_eq!(issues["numErrors"], 0, "{name}: {issues}");
-                assert_eq!(issues["numWarnings"], 0, "{name}: {issues}");
-            }
+            paths.extend([gltf_path, glb_path]);
         }
+        let files: Vec<&Path> = paths.iter().map(|p| p.as_path()).collect();
+        for (path, issues) in paths.iter().zip(validate(&files)) {
+            assert_eq!(issues["numErrors"], 0, "{}: {issues}", path.display());
+            assert_eq!(issues["numWarnings"], 0, "{}: {issues}", path.display());
+        }
+    }
+
+    /// The camera is the window's frustum for a centred eye, and the
+    /// smallest symmetric one containing the window for an off-centre eye.
+    #[test]
+    fn gltf_camera_is_fitted_to_the_window() {
+        let mut s = scene(vec![]);
+        let camera = |s: &Scene| {
+            let export = gltf::export(s, &GltfOptions::default()).unwrap();
+            let p = export.root.cameras[0].perspective.clone().unwrap();
+            (p.yfov as f64, p.aspect_ratio.unwrap() as f64, export.warnings)
+        };
+        let (yfov, aspect, warnings) = camera(&s);
+        assert!((yfov - 2.0 * (1.5f64 / 5.0).atan()).abs() < 1e-6);
+        assert!((aspect - 4.0 / 3.0).abs() < 1e-6);
+        assert!(!warnings.iter().any(|w| w.code == "gltf::oblique-camera"));
+        s.viewport.eye_vcs = DVec3::new(1.0, -0.5, 5.0);
+        let (yfov, aspect, warnings) = camera(&s);
+        assert!((yfov - 2.0 * (2.0f64 / 5.0).atan()).abs() < 1e-6);
+        assert!((aspect - 3.0 / 2.0).abs() < 1e-6);
+        assert!(warnings.iter().any(|w| w.code == "gltf::oblique-camera"));
     }
 
     #[test]
@@ -387,12 +417,8 @@ mod cli {
     /// fixtures/valid and the cross-check scenes of fixtures/export.
     fn valid_fixtures() -> Vec<PathBuf> {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
-        let mut files: Vec<PathBuf> = ["valid", "export"]
-            .iter()
-            .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|e| e == "scene"))
-            .collect();
+        let mut files: Vec<PathBuf> = common::scene_files(&root.join("valid"));
+        files.extend(common::scene_files(&root.join("export")));
         files.sort();
         assert!(!files.is_empty());
         files
@@ -401,6 +427,7 @@ mod cli {
     #[test]
     fn every_valid_fixture_exports_renders_validates_and_is_deterministic() {
         let dir = tempfile::tempdir().unwrap();
+        let mut gltf_files = Vec::new();
         for fixture in valid_fixtures() {
             let stem = fixture.file_stem().unwrap().to_string_lossy().to_string();
             for ext in ["pov", "gltf", "glb"] {
@@ -443,8 +470,7 @@ mod cli {
                         .unwrap();
                     assert!(result.status.success(), "{stem}: {}", String::from_utf8_lossy(&result.stderr));
                 } else {
-                    let issues = gltf_export::validate_file(path);
-                    assert_eq!(issues["numErrors"], 0, "{stem}.{ext}: {issues}");
+                    gltf_files.push(path.clone());
                     // Re-import: every exported mesh comes back as one
                     // polyhedron with all of its triangles.
                     let (doc, _, _) = ::gltf::import(path).unwrap();
@@ -466,6 +492,11 @@ mod cli {
                     assert_eq!(faces, exported, "{stem}.{ext}");
                 }
             }
+        }
+        let files: Vec<&Path> = gltf_files.iter().map(|p| p.as_path()).collect();
+        for (path, issues) in gltf_files.iter().zip(gltf_export::validate(&files)) {
+            assert_eq!(issues["numErrors"], 0, "{}: {issues}", path.display());
+            assert_eq!(issues["numWarnings"], 0, "{}: {issues}", path.display());
         }
     }
 
@@ -509,6 +540,10 @@ mod cli {
             .assert()
             .code(0);
         assert!(std::fs::read_to_string(&out).unwrap().starts_with("#version 3.7;"));
+        // A .gltf's buffer file is never overwritten silently either.
+        std::fs::write(dir.path().join("b.bin"), b"keep").unwrap();
+        scenetool().arg("convert").arg(&input).arg("-o").arg(dir.path().join("b.gltf")).assert().code(2);
+        assert_eq!(std::fs::read(dir.path().join("b.bin")).unwrap(), b"keep");
         // No extension to go by.
         scenetool().arg("convert").arg(&input).arg("-o").arg(dir.path().join("a.xyz")).assert().code(2);
     }

@@ -879,3 +879,58 @@ fn obj_to_scene_to_gltf_to_scene_keeps_positions() {
     let Some(assets) = assets() else { return };
     round_trip(&assets.join("obj/common-3d-test-models/stanford-bunny.obj"));
 }
+
+/// Every real asset that imports renders at once: no NaN or Inf sample, and
+/// the framing puts the mesh in view (pixels other than the background; for
+/// the solid models, a good share of the picture: sparse assets such as
+/// `issue-319-002.obj`, two slivers far apart, cover little by nature).
+#[test]
+fn every_imported_asset_renders_in_view_without_nan() {
+    let Some(dir) = assets() else { return };
+    let mut rendered = 0;
+    for path in files_with(&dir, &["obj", "gltf", "glb"]) {
+        let Ok(import) = import_default(&path) else { continue };
+        let scene = &import.scene;
+        let (mut settings, _) = scenetool::render::RenderSettings::for_scene(scene, Some(64), None).unwrap();
+        settings.threads = Some(1);
+        // Texture paths are written relative to the model's folder.
+        settings.base_dir = path.parent().unwrap().to_path_buf();
+        let out = scenetool::render::render(scene, &settings, &|_| {})
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert_eq!(out.stats.nonfinite_samples, 0, "{}", path.display());
+        let background = scene.background.as_vec3().to_array();
+        let covered = out.image.pixels.iter().filter(|p| **p != background).count();
+        let solid = ["stanford-bunny", "teapot", "Duck", "Box"]
+            .iter()
+            .any(|name| path.file_stem().is_some_and(|s| s.to_string_lossy().starts_with(name)));
+        let needed = if solid { out.image.pixels.len() / 40 } else { 1 };
+        assert!(
+            covered >= needed,
+            "{}: the mesh covers only {covered} of {} pixels",
+            path.display(),
+            out.image.pixels.len()
+        );
+        rendered += 1;
+    }
+    assert!(rendered >= 20, "only {rendered} assets rendered");
+}
+
+/// Regression (fuzzing, gltf_import target): a primitive naming an accessor
+/// that does not exist made gltf-json's validation panic.
+#[test]
+fn gltf_primitive_with_a_missing_accessor_is_an_error() {
+    let path = fixtures().join("gltf/fuzz-missing-accessor.gltf");
+    let Err(error) = import_default(&path) else { panic!("an error, not a scene") };
+    let message = error.to_string();
+    assert!(message.contains("fuzz-missing-accessor.gltf") && message.contains("accessor 0"), "{message}");
+}
+
+/// Regression (fuzzing, gltf_import target): a GLB header declaring a total
+/// length below its own size made gltf's GLB reader overflow.
+#[test]
+fn glb_with_a_length_below_its_header_is_an_error() {
+    let path = fixtures().join("gltf/fuzz-glb-short-length.glb");
+    let Err(error) = import_default(&path) else { panic!("an error, not a scene") };
+    let message = error.to_string();
+    assert!(message.contains("fuzz-glb-short-length.glb") && message.contains("GLB"), "{message}");
+}

@@ -35,6 +35,32 @@ fn gltf_error(path: &Path, message: impl Into<String>, help: Option<&str>) -> Im
     ImportError::Gltf { path: path.to_path_buf(), message: message.into(), help: help.map(str::to_string) }
 }
 
+/// Every accessor a mesh primitive names must exist: gltf-json 1.4.1's
+/// validation indexes `accessors` with a primitive's POSITION index without
+/// a bounds check and panics (found by `fuzz/fuzz_targets/gltf_import.rs`).
+fn check_accessor_references(path: &Path, root: &gltf::json::Root) -> Result<(), ImportError> {
+    let count = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let attributes = primitive.attributes.values().map(|a| a.value());
+            let indices = primitive.indices.iter().map(|a| a.value());
+            let targets = primitive.targets.iter().flatten().flat_map(|t| {
+                [&t.positions, &t.normals, &t.tangents].into_iter().flatten().map(|a| a.value())
+            });
+            if let Some(bad) = attributes.chain(indices).chain(targets).find(|&i| i >= count) {
+                return Err(gltf_error(
+                    path,
+                    format!(
+                        "invalid glTF: meshes[{m}].primitives[{p}] refers to accessor {bad}, but there are {count}"
+                    ),
+                    Some("check the file with the Khronos glTF-Validator"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Imports glTF or GLB bytes; `path` names them in messages and is the base
 /// for relative URIs.
 pub fn import_slice(path: &Path, bytes: &[u8], options: &ImportOptions) -> Result<Import, ImportError> {
@@ -43,7 +69,22 @@ pub fn import_slice(path: &Path, bytes: &[u8], options: &ImportOptions) -> Resul
         _ => PathBuf::from("."),
     };
     let (json, blob): (Cow<[u8]>, Option<Vec<u8>>) = if bytes.starts_with(b"glTF") {
-        let glb = gltf::binary::Glb::from_slice(bytes)
+        // gltf 1.4.1 subtracts the header size from the declared length
+        // unchecked (found by fuzzing); refuse such headers first, and catch
+        // whatever else its chunk splitting may trip over.
+        if let Some(declared) = bytes.get(8..12).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])) {
+            if declared < 12 {
+                return Err(gltf_error(
+                    path,
+                    format!("not a valid GLB file: its header declares a total length of {declared} bytes"),
+                    None,
+                ));
+            }
+        }
+        let glb = catch_unwind(|| gltf::binary::Glb::from_slice(bytes))
+            .map_err(|_| {
+                gltf_error(path, "not a valid GLB file: inconsistent chunk lengths".to_string(), None)
+            })?
             .map_err(|e| gltf_error(path, format!("not a valid GLB file: {e}"), None))?;
         (glb.json, glb.bin.map(Cow::into_owned))
     } else {
@@ -55,7 +96,13 @@ pub fn import_slice(path: &Path, bytes: &[u8], options: &ImportOptions) -> Resul
     strip_supported_required(path, &mut value)?;
     let root: gltf::json::Root = serde_json::from_value(value)
         .map_err(|e| gltf_error(path, format!("not a glTF 2.0 document: {e}"), None))?;
-    let document = gltf::Document::from_json(root).map_err(|e| match e {
+    check_accessor_references(path, &root)?;
+    // gltf-json's validation itself indexes arrays unchecked in places; the
+    // check above covers the case fuzzing found, this catches the rest.
+    let validated = catch_unwind(AssertUnwindSafe(|| gltf::Document::from_json(root))).map_err(|_| {
+        gltf_error(path, "invalid glTF: the document's references are inconsistent".to_string(), None)
+    })?;
+    let document = validated.map_err(|e| match e {
         gltf::Error::Validation(errors) => {
             let list: Vec<String> = errors.iter().take(5).map(|(p, e)| format!("{p}: {e}")).collect();
             let more =

@@ -3,30 +3,12 @@
 #![allow(dead_code)]
 
 use glam::{DMat4, DVec3};
-use scenetool::scene::{Effects, Light, Material, Object, SampleCounts, Scene, Shape, Viewport};
+use scenetool::scene::{Effects, Light, Material, Object, Scene, Shape, Viewport};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 pub fn effects() -> Effects {
-    Effects {
-        adaptive_threshold: 0.0,
-        antialias: false,
-        antialias_jitter: false,
-        depth_of_field: false,
-        depth_of_field_jitter: false,
-        aperture: 0.0,
-        focal_length: 0.0,
-        focus_distance: 0.0,
-        octree: false,
-        octree_max_per_leaf: 8,
-        soft_shadows: false,
-        soft_shadows_jitter: false,
-        blurred_reflection: false,
-        blurred_reflection_jitter: false,
-        blurred_refraction: false,
-        blurred_refraction_jitter: false,
-        samples: SampleCounts::default(),
-    }
+    Effects { adaptive_threshold: 0.0, ..Effects::default() }
 }
 
 /// Looking down -z from (0, 0, 5) through a 4 x 3 window at the origin.
@@ -249,4 +231,22 @@ pub fn write_texture(path: &Path) {
     img.put_pixel(0, 1, image::Rgb([0, 0, 255]));
     img.put_pixel(1, 1, image::Rgb([255, 255, 255]));
     img.save(path).unwrap();
+}
+
+/// Every `.scene` file under `dir`, recursively, sorted.
+pub fn scene_files(dir: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    let mut pending = vec![dir.to_path_buf()];
+    while let Some(d) = pending.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                pending.push(path);
+            } else if path.extension().is_some_and(|e| e == "scene") {
+                files.push(path);
+            }
+        }
+    }
+    files.sort();
+    files
 }

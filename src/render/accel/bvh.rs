@@ -138,11 +138,17 @@ pub struct BoxRay<R> {
 
 impl<R: Real> BoxRay<R> {
     pub fn new(o: [R; 3], d: [R; 3]) -> BoxRay<R> {
-        let inv = |x: R| R::ONE / x;
+        let inv_d = [R::ONE / d[0], R::ONE / d[1], R::ONE / d[2]];
+        // The sign from the inverse, not from d: a component of -0.0 has
+        // inverse -inf, and its near plane is the box's maximum.
         BoxRay {
             o,
-            inv_d: [inv(d[0]), inv(d[1]), inv(d[2])],
-            neg: [(d[0] < R::ZERO) as usize, (d[1] < R::ZERO) as usize, (d[2] < R::ZERO) as usize],
+            inv_d,
+            neg: [
+                (inv_d[0] < R::ZERO) as usize,
+                (inv_d[1] < R::ZERO) as usize,
+                (inv_d[2] < R::ZERO) as usize,
+            ],
         }
     }
 }
@@ -591,5 +597,7 @@ mod slab_tests {
         assert!(node.hit(&BoxRay::new([-1.0, 0.5, 0.5], [1.0, 0.0, 0.0]), 0.0, f64::INFINITY).is_some());
         // Below it (the +inf side) as well.
         assert!(node.hit(&BoxRay::new([-1.0, -3.0, 0.5], [1.0, 0.0, 0.0]), 0.0, f64::INFINITY).is_none());
+        // Negative zero components: still a hit straight through.
+        assert!(node.hit(&BoxRay::new([0.5, 0.5, 2.0], [-0.0, -0.0, -1.0]), 0.0, f64::INFINITY).is_some());
     }
 }

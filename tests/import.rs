@@ -934,3 +934,13 @@ fn glb_with_a_length_below_its_header_is_an_error() {
     let message = error.to_string();
     assert!(message.contains("fuzz-glb-short-length.glb") && message.contains("GLB"), "{message}");
 }
+
+/// Regression (fuzzing, gltf_import target): an image with neither a uri nor
+/// a bufferView made gltf's `Image::source` unwrap `None`.
+#[test]
+fn gltf_image_without_a_source_is_an_error() {
+    let path = fixtures().join("gltf/fuzz-image-without-source.glb");
+    let Err(error) = import_default(&path) else { panic!("an error, not a scene") };
+    let message = error.to_string();
+    assert!(message.contains("fuzz-image-without-source.glb") && message.contains("images["), "{message}");
+}

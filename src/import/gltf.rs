@@ -61,6 +61,26 @@ fn check_accessor_references(path: &Path, root: &gltf::json::Root) -> Result<(),
     Ok(())
 }
 
+/// Every image must name its data: a `uri`, or a `bufferView` that exists
+/// with a `mimeType`. gltf 1.4.1's `Image::source` unwraps both (found by
+/// fuzzing), and its validation does not require them.
+fn check_image_sources(path: &Path, root: &gltf::json::Root) -> Result<(), ImportError> {
+    for (i, image) in root.images.iter().enumerate() {
+        let ok = match &image.buffer_view {
+            Some(view) => view.value() < root.buffer_views.len() && image.mime_type.is_some(),
+            None => image.uri.is_some(),
+        };
+        if !ok {
+            return Err(gltf_error(
+                path,
+                format!("invalid glTF: images[{i}] needs a uri, or an existing bufferView with a mimeType"),
+                Some("check the file with the Khronos glTF-Validator"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Imports glTF or GLB bytes; `path` names them in messages and is the base
 /// for relative URIs.
 pub fn import_slice(path: &Path, bytes: &[u8], options: &ImportOptions) -> Result<Import, ImportError> {
@@ -97,6 +117,7 @@ pub fn import_slice(path: &Path, bytes: &[u8], options: &ImportOptions) -> Resul
     let root: gltf::json::Root = serde_json::from_value(value)
         .map_err(|e| gltf_error(path, format!("not a glTF 2.0 document: {e}"), None))?;
     check_accessor_references(path, &root)?;
+    check_image_sources(path, &root)?;
     // gltf-json's validation itself indexes arrays unchecked in places; the
     // check above covers the case fuzzing found, this catches the rest.
     let validated = catch_unwind(AssertUnwindSafe(|| gltf::Document::from_json(root))).map_err(|_| {

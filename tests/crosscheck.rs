@@ -95,19 +95,19 @@ fn expectation(name: &str) -> Expect {
             Expect::Effect { effect: "bump mapping", disable: unbumped, min_psnr: 35.0, max_bad: 0.01 }
         }
         // Stochastic: both sides sample the light (64 samples) and the lens
-        // (64) on different patterns. Provisional tolerances, to be
-        // replaced by measured ones once the built-in tracer has the effects.
+        // (64) on different patterns. Tolerances from the measurement in
+        // docs/convert.md (53.6 dB / 0% and 42.0 dB / 1.35%), with margin.
         "export/soft-shadows.scene" => Expect::Effect {
             effect: "soft shadows",
             disable: |s| s.effects.soft_shadows = false,
-            min_psnr: 30.0,
-            max_bad: 0.05,
+            min_psnr: 40.0,
+            max_bad: 0.01,
         },
         "export/depth-of-field.scene" => Expect::Effect {
             effect: "depth of field",
             disable: |s| s.effects.depth_of_field = false,
-            min_psnr: 28.0,
-            max_bad: 0.10,
+            min_psnr: 36.0,
+            max_bad: 0.03,
         },
         "valid/every-object.scene" => Expect::Excluded(
             "uses every effect, including blurred reflection and refraction, which POV-Ray cannot express",

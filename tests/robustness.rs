@@ -69,3 +69,39 @@ fn a_failed_render_does_not_create_or_touch_the_output() {
     assert_eq!(status.code(), Some(1), "lint errors are findings");
     assert!(!image.exists());
 }
+
+#[test]
+fn textures_outside_the_scene_folder_are_refused_unless_allowed() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenes = dir.path().join("scenes");
+    std::fs::create_dir(&scenes).unwrap();
+    image::RgbImage::from_pixel(2, 2, image::Rgb([200, 40, 40]))
+        .save(dir.path().join("outside.png"))
+        .unwrap();
+    let scene = scenes.join("textured.scene");
+    std::fs::write(
+        &scene,
+        "4 4  0 1 0  0 0 1  0 0 10  0 0 0\n0.01  0 0  0 0  2.8 1 10  0 8  0 0  0 0  0 0\n0 0 0  0.2 0.2 0.2  1\n\
+         1 1 1  5 5 5\n1  0 0 20 1  0.1 0.7 0.2 0  1 0 0  1 1 1  0 0 0 1  texture=\"../outside.png\"\n",
+    )
+    .unwrap();
+    let image = dir.path().join("out.png");
+    let run = |extra: &[&str]| {
+        Command::new(cargo_bin("scenetool"))
+            .args(["render", "--quiet", "--width", "16", "-o"])
+            .arg(&image)
+            .arg(&scene)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let refused = run(&[]);
+    assert_eq!(refused.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("../outside.png") && stderr.contains("outside the scene's folder"), "{stderr}");
+    assert!(!image.exists());
+
+    let allowed = run(&["--allow-outside-paths"]);
+    assert_eq!(allowed.status.code(), Some(0), "{}", String::from_utf8_lossy(&allowed.stderr));
+    assert!(image.exists());
+}

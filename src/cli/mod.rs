@@ -111,6 +111,9 @@ pub struct RenderArgs {
     /// Print ray counts, phase times and the NaN/Inf sample count.
     #[arg(long)]
     pub stats: bool,
+    /// Accept texture paths that leave the scene's folder (`..`, absolute).
+    #[arg(long)]
+    pub allow_outside_paths: bool,
     /// Print the render plan: which effects ran, which were skipped and why.
     #[arg(long)]
     pub plan: bool,

@@ -74,6 +74,7 @@ pub fn run(args: RenderArgs) -> Result<Outcome, Failure> {
         settings.max_depth = depth;
     }
     settings.base_dir = base_dir;
+    settings.allow_outside_paths = args.allow_outside_paths;
     if let Some(n) = args.aa_samples {
         settings.aa.samples = n;
     }

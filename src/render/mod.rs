@@ -58,6 +58,9 @@ pub struct RenderSettings {
     /// Folder that relative file names in the scene (textures) resolve
     /// against: the scene file's folder.
     pub base_dir: PathBuf,
+    /// Accept texture names that leave `base_dir` (`..` or absolute paths);
+    /// refused by default, since a scene may come from anywhere.
+    pub allow_outside_paths: bool,
     /// Anti-aliasing (the scene's effect, or the command line's override).
     pub aa: AntiAliasing,
     /// Seeds every random sample (jitter); the same seed gives the same
@@ -191,6 +194,7 @@ impl RenderSettings {
             threads: None,
             max_depth: scene.effects.samples.max_depth.unwrap_or(Self::DEFAULT_MAX_DEPTH),
             base_dir: PathBuf::from("."),
+            allow_outside_paths: false,
             aa: if scene.effects.antialias {
                 AntiAliasing {
                     samples: scene.effects.samples.antialias.unwrap_or(AntiAliasing::DEFAULT_SAMPLES),
@@ -293,6 +297,10 @@ pub enum RenderError {
     Threads(String),
     #[error("{n} {what} samples is outside 1..={max}")]
     Samples { what: &'static str, n: u32, max: u32 },
+    #[error(
+        "the texture `{name}` is outside the scene's folder; pass --allow-outside-paths to use it anyway"
+    )]
+    TextureOutside { name: String },
     #[error("cannot load the texture `{}`: {message}", path.display())]
     Texture { path: PathBuf, message: String },
     #[error("a maximum depth of {depth} is above the limit of {limit}")]
@@ -365,7 +373,12 @@ pub fn render(
         .map_err(|e| RenderError::Threads(e.to_string()))?;
     pool.install(|| {
         let start = Instant::now();
-        let world = world::World::build_with(scene, &settings.base_dir, settings.accel)?;
+        let world = world::World::build_with(
+            scene,
+            &settings.base_dir,
+            settings.allow_outside_paths,
+            settings.accel,
+        )?;
         let build_time = start.elapsed();
         let mut effective = settings.clone();
         let plan = plan::plan(scene, &world, &mut effective);

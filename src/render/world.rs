@@ -161,6 +161,8 @@ struct Builder<'s> {
     materials: Vec<Material>,
     polyhedra: Vec<&'s crate::scene::Polyhedron>,
     base_dir: &'s Path,
+    /// Whether texture names may leave `base_dir` (`..`, absolute paths).
+    allow_outside: bool,
     /// Loaded image textures, and the file names they came from (each file
     /// is loaded once).
     images: Vec<ImageTexture>,
@@ -175,6 +177,9 @@ impl<'s> Builder<'s> {
         let Some(name) = &object.attributes.texture else { return Ok(Some(Texture::Checker)) };
         if let Some(i) = self.image_names.iter().position(|n| n == name) {
             return Ok(Some(Texture::Image(i as u32)));
+        }
+        if !self.allow_outside && crate::lint::leaves_folder(Path::new(name)) {
+            return Err(RenderError::TextureOutside { name: name.clone() });
         }
         let path = self.base_dir.join(name);
         let image = ImageTexture::load(&path).map_err(|message| RenderError::Texture { path, message })?;
@@ -209,18 +214,26 @@ impl<'s> Builder<'s> {
 impl World {
     /// Converts a scene (runs on the current rayon pool: meshes build in
     /// parallel). Texture files are resolved against `base_dir`.
+    /// Texture names that leave that folder are refused.
     pub fn build(scene: &Scene, base_dir: &Path) -> Result<World, RenderError> {
-        World::build_with(scene, base_dir, super::Accel::Scene)
+        World::build_with(scene, base_dir, false, super::Accel::Scene)
     }
 
-    /// [`World::build`] with a chosen scene-level accelerator.
-    pub fn build_with(scene: &Scene, base_dir: &Path, accel: super::Accel) -> Result<World, RenderError> {
+    /// [`World::build`] with a chosen scene-level accelerator, and whether
+    /// textures may come from outside `base_dir`.
+    pub fn build_with(
+        scene: &Scene,
+        base_dir: &Path,
+        allow_outside: bool,
+        accel: super::Accel,
+    ) -> Result<World, RenderError> {
         let camera = Camera::new(&scene.viewport).map_err(RenderError::Viewport)?;
         let mut b = Builder {
             leaves: Vec::new(),
             materials: Vec::new(),
             polyhedra: Vec::new(),
             base_dir,
+            allow_outside,
             images: Vec::new(),
             image_names: Vec::new(),
         };

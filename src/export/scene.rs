@@ -68,8 +68,25 @@ fn flag(b: bool) -> &'static str {
     if b { "1" } else { "0" }
 }
 
+/// A double-quoted attribute value. The format has no escapes, so a `"` or
+/// a line break (possible in names from imported files) would end the value
+/// early; they become `'` and a space.
 fn quoted(text: &str) -> String {
-    format!("\"{text}\"")
+    format!("\"{}\"", printable(text))
+}
+
+fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c == '"' {
+                '\''
+            } else if c.is_control() {
+                ' '
+            } else {
+                c
+            }
+        })
+        .collect()
 }
 
 fn estimate_size(scene: &Scene) -> usize {
@@ -188,7 +205,15 @@ impl SceneWriter {
         while let Some((object, depth, role)) = stack.pop() {
             self.indent = base_indent + depth;
             *number += 1;
-            self.comment(&format!("object {}{role}: {}", number, object.shape.type_name()));
+            // The name goes into the comment too, so a reader sees which
+            // imported group each object was without scanning for `name=`.
+            let label = match &object.attributes.name {
+                Some(name) => {
+                    format!("object {}{role}: {} {}", number, object.shape.type_name(), quoted(name))
+                }
+                None => format!("object {}{role}: {}", number, object.shape.type_name()),
+            };
+            self.comment(&label);
             self.header(object);
             match &object.shape {
                 Shape::Csg(csg) => {
@@ -309,6 +334,20 @@ impl SceneWriter {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn names_with_quotes_and_line_breaks_stay_one_value() {
+        let mut scene = crate::syntax::parse_str(
+            "4 4 0 1 0 0 0 1 0 0 10 0 0 0 0 0 0 0 0 2.8 1 10 0 8 0 0 0 0 0 0 0 0 0 .2 .2 .2 0 \
+             1 0 0 20 1 .1 .7 .2 0 0 0 0 1 0 0 0 0 0 1",
+        )
+        .scene
+        .unwrap();
+        scene.objects[0].attributes.name = Some("a \"b\"\nc".into());
+        let parsed = crate::syntax::parse_str(&write_string(&scene));
+        assert!(!parsed.diagnostics.has_errors());
+        assert_eq!(parsed.scene.unwrap().objects[0].attributes.name.as_deref(), Some("a 'b' c"));
+    }
 
     #[test]
     fn numbers_read_back_exactly() {

@@ -21,7 +21,7 @@ use scenetool::render::geometry::Mesh;
 use scenetool::render::ray::Ray;
 use scenetool::render::world::{Scratch, World};
 use scenetool::render::{RenderSettings, render, trace_image};
-use scenetool::scene::{Effects, Light, Material, Object, Polyhedron, SampleCounts, Scene, Shape, Viewport};
+use scenetool::scene::{Effects, Light, Material, Object, Polyhedron, Scene, Shape, Viewport};
 use std::time::Duration;
 
 /// gen_mesh.py's torus: ring in the x/y plane, R = 1, r = 0.35 modulated by
@@ -86,25 +86,7 @@ fn torus_scene(mesh: Polyhedron) -> Scene {
 }
 
 fn scene_with(viewport: Viewport, lights: Vec<Light>, objects: Vec<Object>) -> Scene {
-    let effects = Effects {
-        adaptive_threshold: 0.01,
-        antialias: false,
-        antialias_jitter: false,
-        depth_of_field: false,
-        depth_of_field_jitter: false,
-        aperture: 0.0,
-        focal_length: 0.0,
-        focus_distance: 0.0,
-        octree: false,
-        octree_max_per_leaf: 1,
-        soft_shadows: false,
-        soft_shadows_jitter: false,
-        blurred_reflection: false,
-        blurred_reflection_jitter: false,
-        blurred_refraction: false,
-        blurred_refraction_jitter: false,
-        samples: SampleCounts::default(),
-    };
+    let effects = Effects { octree_max_per_leaf: 1, ..Effects::default() };
     Scene { viewport, effects, background: DVec3::splat(0.1), ambient: DVec3::splat(0.2), lights, objects }
 }
 

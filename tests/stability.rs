@@ -16,9 +16,7 @@ use scenetool::render::geometry::{Geom, Mesh, cuboid, plane, quadric, rect, sphe
 use scenetool::render::ray::Ray;
 use scenetool::render::world::{Scratch, Surface, World};
 use scenetool::render::{Image, RenderSettings, render};
-use scenetool::scene::{
-    Csg, CsgOp, Effects, Light, Material, Object, Polyhedron, SampleCounts, Scene, Shape, Viewport,
-};
+use scenetool::scene::{Csg, CsgOp, Effects, Light, Material, Object, Polyhedron, Scene, Shape, Viewport};
 
 // ---------------------------------------------------------------------------
 // Helpers
@@ -49,25 +47,7 @@ impl Rng {
 }
 
 fn effects() -> Effects {
-    Effects {
-        adaptive_threshold: 0.0,
-        antialias: false,
-        antialias_jitter: false,
-        depth_of_field: false,
-        depth_of_field_jitter: false,
-        aperture: 0.0,
-        focal_length: 0.0,
-        focus_distance: 0.0,
-        octree: false,
-        octree_max_per_leaf: 8,
-        soft_shadows: false,
-        soft_shadows_jitter: false,
-        blurred_reflection: false,
-        blurred_reflection_jitter: false,
-        blurred_refraction: false,
-        blurred_refraction_jitter: false,
-        samples: SampleCounts::default(),
-    }
+    Effects { adaptive_threshold: 0.0, ..Effects::default() }
 }
 
 /// A camera at `eye` looking along `-z` (up +y) at a `size x size` window

@@ -139,6 +139,34 @@ impl Writer<'_> {
         Ok(format!("<{}, {}, {}>", number(what, v.x)?, number(what, v.y)?, number(what, v.z)?))
     }
 
+    /// A mesh2 block `keyword { count, item, item, ... }`, items wrapped
+    /// into lines of about 100 characters.
+    fn list_block(
+        &mut self,
+        depth: usize,
+        keyword: &str,
+        count: usize,
+        mut item: impl FnMut(&Self, &mut String, usize) -> Result<(), PovError>,
+    ) -> Result<(), PovError> {
+        self.line(depth, &format!("{keyword} {{ {count},"));
+        let mut row = String::new();
+        for i in 0..count {
+            if i > 0 {
+                row.push_str(", ");
+            }
+            item(self, &mut row, i)?;
+            if row.len() > 100 {
+                self.line(depth + 1, &row);
+                row.clear();
+            }
+        }
+        if !row.is_empty() {
+            self.line(depth + 1, &row);
+        }
+        self.line(depth, "}");
+        Ok(())
+    }
+
     fn line(&mut self, depth: usize, text: &str) {
         for _ in 0..depth {
             self.out.push_str("  ");
@@ -407,54 +435,26 @@ impl Writer<'_> {
                     return Ok(());
                 }
                 self.line(depth, "mesh2 {");
-                let _ =
-                    writeln!(self.out, "{}vertex_vectors {{ {},", "  ".repeat(inner), mesh.vertices.len());
-                let mut row = String::new();
-                for (i, v) in mesh.vertices.iter().enumerate() {
-                    if i > 0 {
-                        row.push_str(", ");
-                    }
-                    row.push_str(&self.vec("polyhedron vertex", *v)?);
-                    if row.len() > 100 {
-                        self.line(inner + 1, &row);
-                        row.clear();
-                    }
-                }
-                if !row.is_empty() {
-                    self.line(inner + 1, &row);
-                }
-                self.line(inner, "}");
+                self.list_block(inner, "vertex_vectors", mesh.vertices.len(), |w, row, i| {
+                    row.push_str(&w.vec("polyhedron vertex", mesh.vertices[i])?);
+                    Ok(())
+                })?;
                 let textured = object.material.texture_mapped;
                 if textured {
                     // Each face maps barycentrically: its corners are uv
                     // (0,0), (1,0), (0,1).
                     self.line(inner, "uv_vectors { 3, <0, 0>, <1, 0>, <0, 1> }");
                 }
-                let _ = writeln!(self.out, "{}face_indices {{ {},", "  ".repeat(inner), mesh.faces.len());
-                let mut row = String::new();
-                for (i, f) in mesh.faces.iter().enumerate() {
-                    if i > 0 {
-                        row.push_str(", ");
-                    }
+                self.list_block(inner, "face_indices", mesh.faces.len(), |_, row, i| {
+                    let f = mesh.faces[i];
                     let _ = write!(row, "<{}, {}, {}>", f[0], f[1], f[2]);
-                    if row.len() > 100 {
-                        self.line(inner + 1, &row);
-                        row.clear();
-                    }
-                }
-                if !row.is_empty() {
-                    self.line(inner + 1, &row);
-                }
-                self.line(inner, "}");
+                    Ok(())
+                })?;
                 if textured {
-                    let _ = writeln!(self.out, "{}uv_indices {{ {},", "  ".repeat(inner), mesh.faces.len());
-                    let rows = mesh.faces.len().div_ceil(16);
-                    for (i, chunk) in mesh.faces.chunks(16).enumerate() {
-                        let row = vec!["<0, 1, 2>"; chunk.len()].join(", ");
-                        let comma = if i + 1 < rows { "," } else { "" };
-                        self.line(inner + 1, &format!("{row}{comma}"));
-                    }
-                    self.line(inner, "}");
+                    self.list_block(inner, "uv_indices", mesh.faces.len(), |_, row, _| {
+                        row.push_str("<0, 1, 2>");
+                        Ok(())
+                    })?;
                 }
                 let iv = DVec3::from_array(INSIDE_VECTOR);
                 let text = format!("inside_vector {}", self.vec("inside vector", iv)?);

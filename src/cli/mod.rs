@@ -145,6 +145,10 @@ pub struct RenderArgs {
     /// Seed of every random sample (jitter); same seed, same image.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Turn off every skip of the render plan, to measure what each saves
+    /// (hidden: for `scripts/skips.sh` and docs/performance.md).
+    #[arg(long, hide = true)]
+    pub no_skip: bool,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]

@@ -87,6 +87,7 @@ pub fn run(args: RenderArgs) -> Result<Outcome, Failure> {
         super::AaModeArg::Full => scenetool::render::AaMode::Full,
     };
     settings.seed = args.seed;
+    settings.no_skip = args.no_skip;
     settings.accel = match args.accel {
         super::AccelArg::Scene => scenetool::render::Accel::Scene,
         super::AccelArg::Octree => scenetool::render::Accel::Octree,

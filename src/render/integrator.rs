@@ -109,6 +109,11 @@ pub struct Tracer<'w> {
     pub blur_refraction: Option<bool>,
     /// Glossy samples per axis at the first blurred bounce of a path.
     pub gloss_per_axis: u32,
+    /// `--no-skip`: trace what the skips avoid (see [`super::plan`]) and
+    /// weight it by its zero coefficient. That work draws from a copy of
+    /// the sample's random stream, so the samples that count draw the same
+    /// numbers as in the skipping render.
+    pub no_skip: bool,
 }
 
 impl Tracer<'_> {
@@ -157,7 +162,7 @@ impl Tracer<'_> {
         let Some(hit) = w.intersect(ray, 0.0, f64::INFINITY, scratch) else {
             return w.background;
         };
-        let s = w.surface(ray, &hit);
+        let s = w.surface_with(ray, &hit, self.no_skip);
         let m = w.materials[s.material as usize];
         let front = s.n.dot(ray.d) < 0.0;
         // n: geometric, facing the ray (offsets, which side a light is on);
@@ -183,8 +188,10 @@ impl Tracer<'_> {
             }
             let ndl = ns.dot(l).max(0.0);
             let vis = match self.soft_shadows {
-                Some((m, jitter)) if light.radius > 0.0 => {
-                    // The light's disk facing the point, sampled m x m.
+                Some((m, jitter)) if light.radius > 0.0 || self.no_skip => {
+                    // The light's disk facing the point, sampled m x m (a
+                    // point when --no-skip samples a light of radius 0).
+                    let kept_stream = (light.radius == 0.0).then(|| scratch.rng.clone());
                     let (a, b) = super::sampling::basis(l);
                     let mut sum = 0.0;
                     for sb in 0..m {
@@ -197,6 +204,9 @@ impl Tracer<'_> {
                             counters.shadow += 1;
                             sum += w.transmission(&Ray::new(shadow_origin, to / len), len, scratch);
                         }
+                    }
+                    if let Some(rng) = kept_stream {
+                        scratch.rng = rng;
                     }
                     sum / (m * m) as f64
                 }
@@ -213,15 +223,23 @@ impl Tracer<'_> {
             out += vis * light.intensity * (m.kd * ndl * c + DVec3::splat(spec));
         }
 
-        if m.reflective && m.ks != 0.0 && self.allowed(depth, weight * m.ks, counters) {
+        // [reflective] ks and [transparent] kt: a zero skips the ray.
+        let ks = if m.reflective { m.ks } else { 0.0 };
+        let kt = if m.transparent { m.kt } else { 0.0 };
+        if (ks != 0.0 || self.no_skip) && self.allowed(depth, weight * m.ks, counters) {
+            let kept_stream = (ks == 0.0).then(|| scratch.rng.clone());
             let lobe = self.blur_reflection.map(|jitter| (m.gloss, jitter));
             let axis = reflect(ray.d, ns).normalize();
             let (sum, rays) = self.lobe(axis, n, 1.0, lobe, &s, depth, weight * m.ks, scratch, counters);
             counters.reflected += rays;
-            out += m.ks * sum;
+            out += ks * sum;
+            if let Some(rng) = kept_stream {
+                scratch.rng = rng;
+            }
         }
 
-        if m.transparent && m.kt != 0.0 && self.allowed(depth, weight * m.kt, counters) {
+        if (kt != 0.0 || self.no_skip) && self.allowed(depth, weight * m.kt, counters) {
+            let kept_stream = (kt == 0.0).then(|| scratch.rng.clone());
             let eta = if !s.solid {
                 1.0
             } else if front {
@@ -239,7 +257,10 @@ impl Tracer<'_> {
             let lobe = self.blur_refraction.map(|jitter| (m.gloss, jitter));
             let (sum, rays) = self.lobe(axis, n, side, lobe, &s, depth, weight * m.kt, scratch, counters);
             counters.refracted += rays;
-            out += m.kt * sum;
+            out += kt * sum;
+            if let Some(rng) = kept_stream {
+                scratch.rng = rng;
+            }
         }
         out
     }

@@ -77,6 +77,11 @@ pub struct RenderSettings {
     /// square).
     pub gloss_samples: u32,
     pub accel: Accel,
+    /// Turn off every skip of the render plan (`render --no-skip`, hidden):
+    /// the tracer does the work they avoid and weights it by the zero that
+    /// made it skippable, so each skip's saving and image difference can be
+    /// measured (`scripts/skips.sh`).
+    pub no_skip: bool,
 }
 
 /// Area-light sampling: each light is a sphere of its radius whose
@@ -219,6 +224,7 @@ impl RenderSettings {
                 .then_some(scene.effects.blurred_refraction_jitter),
             gloss_samples: scene.effects.samples.gloss.unwrap_or(16),
             accel: Accel::Scene,
+            no_skip: false,
             depth_of_field: (scene.effects.depth_of_field && scene.effects.aperture > 0.0).then(|| {
                 DepthOfField {
                     lens_diameter: scene.effects.focal_length / scene.effects.aperture,
@@ -373,12 +379,13 @@ pub fn render(
         .map_err(|e| RenderError::Threads(e.to_string()))?;
     pool.install(|| {
         let start = Instant::now();
-        let world = world::World::build_with(
-            scene,
-            &settings.base_dir,
-            settings.allow_outside_paths,
-            settings.accel,
-        )?;
+        // The scene's octree is skipped for fewer objects than a leaf
+        // holds; --no-skip asks for it explicitly.
+        let accel = match settings.accel {
+            Accel::Scene if settings.no_skip && scene.effects.octree => Accel::Octree,
+            accel => accel,
+        };
+        let world = world::World::build_with(scene, &settings.base_dir, settings.allow_outside_paths, accel)?;
         let build_time = start.elapsed();
         let mut effective = settings.clone();
         let plan = plan::plan(scene, &world, &mut effective);
@@ -425,6 +432,7 @@ pub fn trace_image(
         blur_reflection: settings.blurred_reflection,
         blur_refraction: settings.blurred_refraction,
         gloss_per_axis: sampling::per_axis(settings.gloss_samples),
+        no_skip: settings.no_skip,
     };
     let camera = world.camera;
     let aa = settings.aa;
@@ -435,7 +443,7 @@ pub fn trace_image(
     // (window at t = 1; the focus plane is `focus_distance` beyond it, on
     // the side away from the eye).
     let vp = &world.viewport;
-    let dof = settings.depth_of_field.filter(|d| d.lens_diameter > 0.0).map(|d| {
+    let dof = settings.depth_of_field.filter(|d| d.lens_diameter > 0.0 || settings.no_skip).map(|d| {
         let ez = vp.eye_vcs.z;
         (d, 1.0 + d.focus_distance / ez.abs(), sampling::per_axis(d.samples))
     });

@@ -50,30 +50,50 @@ pub fn lobe_half_width(g: f64) -> f64 {
     if g <= 0.0 { std::f64::consts::FRAC_PI_2 } else { 0.5f64.powf(1.0 / g).acos() }
 }
 
-/// Derives the plan and applies its skips to `settings`.
+/// Derives the plan and applies its skips to `settings` (none with
+/// `settings.no_skip`: each item then says what it would have skipped).
 pub fn plan(scene: &Scene, world: &World, settings: &mut RenderSettings) -> RenderPlan {
     let mut items = Vec::new();
     let mut item = |what: &'static str, runs: bool, why: String| items.push(PlanItem { what, runs, why });
+    let no_skip = settings.no_skip;
     let materials = &world.materials;
+    let primitives = materials.len();
     let lights = world.lights.len();
+    // An item's reason, and what --no-skip does instead of `skipped`.
+    let unskipped = |why: String, skipped: Option<(String, String)>| match skipped {
+        Some((_, instead)) if no_skip => format!("{why}; --no-skip: {instead}"),
+        Some((skipped, _)) if !skipped.is_empty() => format!("{why}; {skipped}"),
+        _ => why,
+    };
 
     item(
         "shadow rays",
         lights > 0,
-        if lights > 0 { format!("{lights} light(s)") } else { "no lights".into() },
+        if lights > 0 { format!("{lights} light(s)") } else { "no lights (nothing to cast)".into() },
     );
     let reflective = materials.iter().filter(|m| m.reflective && m.ks > 0.0).count();
-    item(
-        "reflection rays",
-        reflective > 0,
-        format!("{reflective} primitive(s) with IsReflective 1 and ks > 0"),
-    );
     let transparent = materials.iter().filter(|m| m.transparent && m.kt > 0.0).count();
-    item(
-        "refraction rays",
-        transparent > 0,
-        format!("{transparent} primitive(s) with IsTransparent 1 and kt > 0"),
-    );
+    for (what, users, flag, k) in [
+        ("reflection rays", reflective, "IsReflective", "ks"),
+        ("refraction rays", transparent, "IsTransparent", "kt"),
+    ] {
+        let rest = primitives - users;
+        item(
+            what,
+            users > 0 || (no_skip && rest > 0),
+            unskipped(
+                format!("{users} of {primitives} primitive(s) with {flag} 1 and {k} > 0"),
+                (rest > 0).then(|| {
+                    (
+                        format!("skipped on the other {rest}"),
+                        format!(
+                            "also traced from the other {rest} (where depth control allows), weighted by 0"
+                        ),
+                    )
+                }),
+            ),
+        );
+    }
     let aa = settings.aa;
     item(
         "anti-aliasing",
@@ -96,14 +116,23 @@ pub fn plan(scene: &Scene, world: &World, settings: &mut RenderSettings) -> Rend
     // Soft shadows: only lights with a radius.
     if let Some(soft) = settings.soft_shadows {
         let sized = world.lights.iter().filter(|l| l.radius > 0.0).count();
-        if lights == 0 || sized == 0 {
+        let point = lights - sized;
+        if sized == 0 && !no_skip {
             item("soft shadows", false, "skipped: no light has a radius > 0".into());
             settings.soft_shadows = None;
         } else {
             item(
                 "soft shadows",
-                true,
-                format!("{} rays per light, {sized} of {lights} light(s) sized", soft.samples),
+                lights > 0,
+                unskipped(
+                    format!("{} rays per light, {sized} of {lights} light(s) sized", soft.samples),
+                    (point > 0).then(|| {
+                        (
+                            format!("hard shadows for the {point} of radius 0"),
+                            format!("also sampled at the {point} of radius 0"),
+                        )
+                    }),
+                ),
             );
         }
     } else {
@@ -114,7 +143,13 @@ pub fn plan(scene: &Scene, world: &World, settings: &mut RenderSettings) -> Rend
     let pixel = scene.viewport.width / settings.width as f64;
     let e = scene.viewport.eye_vcs.z.abs();
     if let Some(dof) = settings.depth_of_field {
-        let (near, far) = depth_range(world);
+        let (near, mut far) = depth_range(world);
+        // What a mirror or a refracting surface shows lies beyond it, at up
+        // to any depth (a flat mirror's image of a far object): the range's
+        // far end is then infinity.
+        if reflective + transparent > 0 {
+            far = f64::INFINITY;
+        }
         let zf = e + dof.focus_distance;
         let coc = |z: f64| {
             if z.is_infinite() {
@@ -124,18 +159,19 @@ pub fn plan(scene: &Scene, world: &World, settings: &mut RenderSettings) -> Rend
             }
         };
         let largest = coc(near.max(1e-9)).max(coc(far)) / pixel;
-        if largest < 0.1 {
-            item(
-                "depth of field",
-                false,
-                format!("skipped (approximation): largest circle of confusion {largest:.3} px < 0.1 px"),
-            );
+        let approximation =
+            format!("skipped (approximation): largest circle of confusion {largest:.3} px < 0.1 px");
+        if largest < 0.1 && !no_skip {
+            item("depth of field", false, approximation);
             settings.depth_of_field = None;
         } else {
             item(
                 "depth of field",
                 true,
-                format!("{} lens samples, largest circle of confusion {largest:.1} px", dof.samples),
+                unskipped(
+                    format!("{} lens samples, largest circle of confusion {largest:.3} px", dof.samples),
+                    (largest < 0.1).then(|| (String::new(), format!("would be {approximation}"))),
+                ),
             );
         }
     } else {
@@ -158,36 +194,70 @@ pub fn plan(scene: &Scene, world: &World, settings: &mut RenderSettings) -> Rend
             .filter(|m| if reflect { m.reflective && m.ks > 0.0 } else { m.transparent && m.kt > 0.0 })
             .map(|m| lobe_half_width(m.gloss))
             .fold(0.0, f64::max);
-        if users == 0 {
-            item(what, false, "skipped: no object uses it".into());
-            *on = None;
+        let skipped = if users == 0 {
+            Some("skipped: no object uses it".to_string())
         } else if widest < footprint {
-            item(
-                what,
-                false,
-                format!(
-                    "skipped (approximation): widest lobe {:.4} rad < pixel footprint {footprint:.4} rad",
-                    widest
-                ),
-            );
-            *on = None;
+            Some(format!(
+                "skipped (approximation): widest lobe {widest:.4} rad < pixel footprint {footprint:.4} rad"
+            ))
         } else {
-            item(what, true, format!("{} samples at a path's first glossy bounce", settings.gloss_samples));
+            None
+        };
+        match skipped {
+            Some(why) if !no_skip => {
+                item(what, false, why);
+                *on = None;
+            }
+            skipped => item(
+                what,
+                true,
+                unskipped(
+                    format!("{} samples at a path's first glossy bounce", settings.gloss_samples),
+                    skipped.map(|why| (String::new(), format!("would be {why}"))),
+                ),
+            ),
         }
     }
 
-    let textured = materials.iter().filter(|m| m.texture.is_some()).count();
-    let bumped = materials.iter().filter(|m| m.bump.is_some()).count();
-    item("textures", textured > 0, format!("{textured} primitive(s)"));
-    item("bump maps", bumped > 0, format!("{bumped} primitive(s)"));
+    for (what, users) in [
+        ("textures", materials.iter().filter(|m| m.texture.is_some()).count()),
+        ("bump maps", materials.iter().filter(|m| m.bump.is_some()).count()),
+    ] {
+        let rest = primitives - users;
+        item(
+            what,
+            users > 0 || (no_skip && rest > 0),
+            unskipped(
+                format!("{users} of {primitives} primitive(s)"),
+                (rest > 0).then(|| {
+                    (
+                        format!("skipped on the other {rest}"),
+                        format!("an identity one evaluated on the other {rest}"),
+                    )
+                }),
+            ),
+        );
+    }
+    let max_per_leaf = scene.effects.octree_max_per_leaf.max(1) as usize;
+    let bounded = world.bounded.len();
     let (runs, why) = match &world.accel {
-        super::world::SceneAccel::Octree(tree) => {
-            (true, format!("{} nodes over {} bounded object(s)", tree.len(), world.bounded.len()))
-        }
-        super::world::SceneAccel::Bvh => {
-            (false, format!("BVH over {} bounded object(s)", world.bounded.len()))
-        }
-        super::world::SceneAccel::List => (false, format!("plain list of {} object(s)", world.bounded.len())),
+        super::world::SceneAccel::Octree(tree) => (
+            true,
+            unskipped(
+                format!("{} nodes over {bounded} bounded object(s)", tree.len()),
+                (bounded <= max_per_leaf).then(|| {
+                    (String::new(), format!("built for no more than a leaf holds ({max_per_leaf})"))
+                }),
+            ),
+        ),
+        super::world::SceneAccel::Bvh => (false, format!("BVH over {bounded} bounded object(s)")),
+        super::world::SceneAccel::List if scene.effects.octree && settings.accel == super::Accel::Scene => (
+            false,
+            format!(
+                "skipped: {bounded} bounded object(s), no more than a leaf holds ({max_per_leaf}); a plain list"
+            ),
+        ),
+        super::world::SceneAccel::List => (false, format!("plain list of {bounded} object(s)")),
     };
     item("octree", runs, why);
     RenderPlan { items }

@@ -92,6 +92,9 @@ impl Bump {
     /// The default amplitude and period of `docs/format.md`.
     pub const DEFAULT_AMPLITUDE: f64 = 0.05;
     pub const DEFAULT_PERIOD: f64 = 0.5;
+    /// Amplitude 0: the gradient is 0 and the normal stays (`--no-skip`
+    /// evaluates it on objects without a bump map).
+    pub const IDENTITY: Bump = Bump { amplitude: 0.0, period: Self::DEFAULT_PERIOD };
 
     /// The gradient of h at an object-space point.
     pub fn gradient(&self, p: DVec3) -> DVec3 {

@@ -21,7 +21,7 @@ use super::geometry::{CsgNode, CsgTree, Geom, Interval, Mesh, Transform};
 use super::light::PointLight;
 use super::material::Material;
 use super::ray::{Hit, NO_LEAF, Ray};
-use super::texture::{ImageTexture, Texture, bump_normal, checker};
+use super::texture::{Bump, ImageTexture, Texture, bump_normal, checker};
 use crate::scene::{CsgOp, Object, Scene, Shape};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -313,14 +313,21 @@ impl World {
                 None => unbounded.push(i as u32),
             }
         }
+        let max_per_leaf = scene.effects.octree_max_per_leaf.max(1) as usize;
         let use_octree = match accel {
             super::Accel::Scene => scene.effects.octree,
             super::Accel::Octree => true,
             _ => false,
         };
-        let (bvh, accel) = if use_octree {
-            let max = scene.effects.octree_max_per_leaf.max(1) as usize;
-            (Bvh::default(), SceneAccel::Octree(super::accel::Octree::build(&boxes, max)))
+        // The render plan's octree skip: the scene's octree over no more
+        // objects than one leaf holds would be a single leaf, i.e. the plain
+        // list plus a box test and (for shadow rays) a seen-list per ray.
+        // An explicit `Accel::Octree` (or --no-skip) still builds it.
+        let small = accel == super::Accel::Scene && boxes.len() <= max_per_leaf;
+        let (bvh, accel) = if use_octree && small {
+            (Bvh::default(), SceneAccel::List)
+        } else if use_octree {
+            (Bvh::default(), SceneAccel::Octree(super::accel::Octree::build(&boxes, max_per_leaf)))
         } else if accel == super::Accel::None {
             (Bvh::default(), SceneAccel::List)
         } else {
@@ -530,6 +537,14 @@ impl World {
 
     /// Point, normal, offset and material of a hit.
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> Surface {
+        self.surface_with(ray, hit, false)
+    }
+
+    /// [`World::surface`]; with `no_skip`, objects without a texture or a
+    /// bump map get identity ones (the object colour at every (u, v), a bump
+    /// of amplitude 0), so the texture and bump work is done for every hit.
+    #[inline]
+    pub fn surface_with(&self, ray: &Ray, hit: &Hit, no_skip: bool) -> Surface {
         let leaf = &self.leaves[hit.leaf as usize];
         let (o, d) = Self::local(leaf, ray);
         let p_obj = leaf.geom.refine(&self.meshes, o + hit.t * d, hit.sub);
@@ -562,6 +577,12 @@ impl World {
         let eps = eps.max(1e-300);
         let m = &self.materials[leaf.material as usize];
         let color = match m.texture {
+            // black_box: the identity texture ignores (u, v), which must
+            // still be computed.
+            None if no_skip => {
+                std::hint::black_box(leaf.geom.uv(&self.meshes, p_obj, hit.sub, m.texture_scale));
+                m.color
+            }
             None => m.color,
             Some(texture) => {
                 let (u, v) = leaf.geom.uv(&self.meshes, p_obj, hit.sub, m.texture_scale);
@@ -571,10 +592,10 @@ impl World {
                 }
             }
         };
-        let ns = match &m.bump {
-            None => n,
-            Some(bump) => {
-                let g = bump.gradient(p_obj);
+        let ns = match m.bump {
+            None if !no_skip => n,
+            bump => {
+                let g = bump.unwrap_or(Bump::IDENTITY).gradient(p_obj);
                 bump_normal(n, leaf.xf.as_ref().map_or(g, |xf| xf.normal_to_world(g)))
             }
         };

@@ -234,8 +234,8 @@ fn depth_of_field_under_a_tenth_of_a_pixel() {
 
 #[test]
 fn blurred_reflection_narrower_than_a_pixel() {
-    // Regular 4 x 4 strata reach 1.7 half-widths off the axis, i.e. under
-    // 2 px here: the 5 x 5 neighbourhood bounds it (docs/renderer.md).
+    // Regular 4 x 4 strata reach 1.73 half-widths off the axis: off this
+    // convex mirror, within ceil(1.73) = 2 px (docs/renderer.md).
     let scene = load("blurred-reflection");
     approximation(&scene, "blurred reflection", 160, 2);
     let mut wide = scene.clone();
@@ -248,14 +248,15 @@ fn blurred_reflection_narrower_than_a_pixel() {
 
 #[test]
 fn blurred_refraction_narrower_than_a_pixel() {
+    // Through glass of index 1.5: ceil(1.73 * 1.5) = 3 px.
     let scene = load("blurred-refraction");
-    approximation(&scene, "blurred refraction", 160, 2);
+    approximation(&scene, "blurred refraction", 160, 3);
     let mut wide = scene.clone();
     wide.objects[1].attributes.gloss = Some(300.0);
     let blurred = go(&wide, 160, false);
     assert!(item(&blurred, "blurred refraction").runs);
     wide.effects.blurred_refraction = false;
-    assert!(within_local_contrast(&go(&wide, 160, false).image, &blurred.image, 2).is_err());
+    assert!(within_local_contrast(&go(&wide, 160, false).image, &blurred.image, 3).is_err());
 }
 
 // ---------------------------------------------------------------------------

@@ -1,22 +1,52 @@
 //! The render plan: which effects run for a scene, which are skipped, and
 //! why. Derived once, before tracing, from the scene and the settings; the
-//! skips are applied to the settings the tracer uses.
+//! skips are applied to the settings the tracer uses (and decided per
+//! surface in `integrator.rs` and `world.rs`).
 //!
-//! Every skip is exact (the image does not change) except the two marked
-//! "approximation", whose error bounds are stated:
+//! `RenderSettings::no_skip` (`render --no-skip`, hidden) turns every skip
+//! off: the work is done and weighted by the zero that made it skippable,
+//! drawing from a copy of the sample's random stream so the samples that
+//! count are unchanged. `tests/skips.rs` compares the two images for every
+//! skip; `cargo bench --bench skips` times them (`docs/performance.md`).
+//!
+//! Exact skips (bit-identical to `--no-skip`):
+//! - no reflection rays from surfaces with IsReflective 0 or ks 0, no
+//!   refraction rays through IsTransparent 0 or kt 0 (`--no-skip` traces them
+//!   where adaptive depth control allows: at a threshold above 0 it cuts a
+//!   weight of 0 anyway, which is the format's rule, not a skip);
+//! - one hard shadow ray for a light of radius 0 (soft shadows are off when
+//!   no light has a radius; `--no-skip` samples the point m x m times);
+//! - texture and bump evaluation only on objects that have them
+//!   (`--no-skip`: the object colour at the computed (u, v), a bump of
+//!   amplitude 0);
+//! - the scene's octree over no more bounded objects than one leaf holds is
+//!   a plain list (`--no-skip` builds the one-leaf octree);
+//! - blurred reflection or refraction off when no object uses it.
+//!
+//! Structural: no shadow rays without lights (there is nothing to cast;
+//! `--no-skip` does the same work).
+//!
+//! Approximations, with their bounds (`tests/skips.rs` checks them):
 //! - depth of field when the largest circle of confusion over the scene's
-//!   depth range is under a tenth of a pixel (every lens ray of a pixel then
-//!   lands within 0.1 px of the pinhole ray's point);
+//!   depth range is under a tenth of a pixel: every lens ray meets the scene
+//!   within half of it (0.05 px) of the pinhole ray's point, so a pixel
+//!   differs from the lens-sampled one by at most the skipped image's
+//!   contrast over its 3 x 3 neighbourhood (plus 1/255). The range is the
+//!   bounded objects' boxes, to infinity when something is unbounded or
+//!   when a mirror or refracting surface may show what lies beyond them;
+//!   not covered: concave mirrors and lenses that form real images nearer
+//!   than the nearest object;
 //! - blurred reflection or refraction when every such object's lobe is
 //!   narrower than a pixel's angular footprint (the half-width of the
 //!   `cos^g` lobe, where it falls to half, is under the angle one pixel
-//!   subtends at the eye).
-//!
-//! Exact skips happen inside the tracer as well (it never casts what cannot
-//! contribute): no shadow rays without lights, no reflection rays for
-//! objects with IsReflective 0 or ks 0, no refraction rays for IsTransparent
-//! 0 or kt 0, hard shadows for lights of radius 0, texture and bump
-//! evaluation only for objects that have them.
+//!   subtends at the eye). Regular m x m strata reach `sqrt(log2(2m))`
+//!   half-widths off the axis (1.73 for the default 4 x 4; jittered ones
+//!   pass 3 with probability about 2^-9), and off a flat or convex mirror a
+//!   turn of the direction by one footprint moves what is seen by at most one
+//!   pixel (through a flat refracting face, by at most the refractive index
+//!   in pixels): a pixel differs from the sampled one by at most the skipped
+//!   image's contrast over the pixels within `ceil(sqrt(log2(2m)))` (times
+//!   the index for refraction) of it, plus 1/255.
 
 use super::{RenderSettings, world::World};
 use crate::scene::Scene;

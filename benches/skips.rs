@@ -5,7 +5,8 @@
 //! times, their ratio and the image difference (bit-identical or not, the
 //! largest difference and the RMSE over all pixel channels, linear values).
 //!
-//! Run: `cargo bench --bench skips` (or `-- --runs 9 --width 320 --threads 1`).
+//! Run: `cargo bench --bench skips` (defaults: `-- --runs 15 --width 320
+//! --threads 1`; the approximations' scenes skip at up to 320 pixels wide).
 //! The figures and the command are recorded in `docs/performance.md`.
 //!
 //! Timing is of [`render`] as a whole (world build and trace), on one thread
@@ -17,8 +18,8 @@ use scenetool::render::{Image, RenderSettings, render};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-fn median(mut v: Vec<Duration>) -> Duration {
-    v.sort();
+fn median<T: PartialOrd + Copy>(mut v: Vec<T>) -> T {
+    v.sort_by(|a, b| a.partial_cmp(b).expect("no NaN"));
     v[v.len() / 2]
 }
 
@@ -55,7 +56,7 @@ fn option(args: &[String], name: &str, default: u32) -> u32 {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let bench = args.iter().any(|a| a == "--bench");
-    let runs = if bench { option(&args, "--runs", 7) } else { 1 };
+    let runs = if bench { option(&args, "--runs", 15) } else { 1 };
     let width = if bench { option(&args, "--width", 320) } else { 16 };
     let threads = option(&args, "--threads", 1) as usize;
 
@@ -68,8 +69,10 @@ fn main() {
     scenes.sort();
 
     println!("{width} px wide, {threads} thread(s), median of {runs} run(s) each, alternating\n");
-    println!("| scene | with skips | --no-skip | ratio | image | max diff | RMSE |");
-    println!("|---|---:|---:|---:|---|---:|---:|");
+    // "pair ratio": the median over runs of each run's --no-skip / skips
+    // ratio, the two measured back to back (steadier on a loaded machine).
+    println!("| scene | with skips | --no-skip | ratio | pair ratio | image | max diff | RMSE |");
+    println!("|---|---:|---:|---:|---:|---|---:|---:|");
     for path in scenes {
         let text = std::fs::read_to_string(&path).expect("scene file");
         let parsed = scenetool::lint::check_source(&text);
@@ -98,9 +101,10 @@ fn main() {
         }
         let (a, b) = (images.0.expect("a render"), images.1.expect("a render"));
         let (largest, rmse) = difference(&a, &b);
+        let pair_ratio = median(with.iter().zip(&without).map(|(a, b)| ms(*b) / ms(*a)).collect());
         let (with, without) = (median(with), median(without));
         println!(
-            "| {} | {:.1} ms | {:.1} ms | {:.2} | {} | {largest:.2e} | {rmse:.2e} |",
+            "| {} | {:.1} ms | {:.1} ms | {:.2} | {pair_ratio:.2} | {} | {largest:.2e} | {rmse:.2e} |",
             path.file_name().expect("file name").to_string_lossy(),
             ms(with),
             ms(without),

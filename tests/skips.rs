@@ -162,6 +162,29 @@ fn soft_shadows_keep_the_random_stream_of_sized_lights() {
 }
 
 #[test]
+fn discarded_rays_keep_the_random_stream() {
+    // Glass with highlights (ks 0.5, IsReflective 0), jittered soft shadows
+    // and a jittered blurred refraction: the reflection ray --no-skip traces
+    // and discards draws random numbers (soft shadows where it lands) before
+    // the refraction's lobe draws its own; on a copy of the stream, so the
+    // lobe's samples and the image stay the same.
+    let mut scene = load("refraction");
+    scene.effects.soft_shadows = true;
+    scene.effects.soft_shadows_jitter = true;
+    scene.effects.blurred_refraction = true;
+    scene.effects.blurred_refraction_jitter = true;
+    scene.lights[0].radius = Some(0.3);
+    let glass = &mut scene.objects[1];
+    glass.material.transparent = true;
+    glass.material.ks = 0.5;
+    glass.attributes.gloss = Some(50.0);
+    let (skipping, unskipped) = exact(&scene, 48);
+    assert!(item(&skipping, "blurred refraction").runs);
+    assert_eq!(skipping.stats.rays.reflected, 0);
+    assert!(unskipped.stats.rays.reflected > 100, "{:?}", unskipped.stats.rays);
+}
+
+#[test]
 fn octree_for_fewer_objects_than_a_leaf_holds() {
     let scene = load("octree");
     let (skipping, unskipped) = exact(&scene, 80);

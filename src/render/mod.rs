@@ -80,7 +80,7 @@ pub struct RenderSettings {
     /// Turn off every skip of the render plan (`render --no-skip`, hidden):
     /// the tracer does the work they avoid and weights it by the zero that
     /// made it skippable, so each skip's saving and image difference can be
-    /// measured (`scripts/skips.sh`).
+    /// measured (`cargo bench --bench skips`).
     pub no_skip: bool,
 }
 

@@ -114,6 +114,20 @@ fn reflection_rays_of_a_mirror_with_ks_0_at_threshold_0() {
 }
 
 #[test]
+fn blurred_reflection_that_no_object_uses() {
+    // --no-skip keeps the glossy fan on, and the reflection rays it traces
+    // from the non-mirrors fan out (jittered) and are weighted by 0.
+    let mut scene = load("reflection");
+    scene.effects.blurred_reflection = true;
+    scene.effects.blurred_reflection_jitter = true;
+    let (skipping, unskipped) = exact(&scene, 48);
+    assert!(item(&skipping, "blurred reflection").why.contains("skipped: no object uses it"));
+    assert!(item(&unskipped, "blurred reflection").runs);
+    let plain = go(&load("reflection"), 48, true);
+    assert!(unskipped.stats.rays.reflected > 4 * plain.stats.rays.reflected, "the fan was not sampled");
+}
+
+#[test]
 fn refraction_rays_through_opaque_surfaces() {
     let scene = load("refraction");
     let (skipping, unskipped) = exact(&scene, 80);

@@ -158,7 +158,7 @@ impl Tracer<'_> {
             return w.background;
         };
         let s = w.surface(ray, &hit);
-        let m = w.materials[s.material as usize];
+        let m = &w.materials[s.material as usize];
         let front = s.n.dot(ray.d) < 0.0;
         // n: geometric, facing the ray (offsets, which side a light is on);
         // ns: the shading normal on the same side (differs under bump maps).
@@ -209,7 +209,15 @@ impl Tracer<'_> {
                 continue;
             }
             let r = 2.0 * ns.dot(l) * ns - l;
-            let spec = if m.ks != 0.0 { m.ks * r.dot(v).max(0.0).powf(m.exponent) } else { 0.0 };
+            let rv = r.dot(v);
+            // pow(0, n) is 0 for every exponent but 0, so a highlight facing
+            // away skips the pow call (a measured share of the trace time)
+            // and the value stays bit for bit what it was.
+            let spec = if m.ks != 0.0 && (rv > 0.0 || m.exponent == 0.0) {
+                m.ks * rv.max(0.0).powf(m.exponent)
+            } else {
+                0.0
+            };
             out += vis * light.intensity * (m.kd * ndl * c + DVec3::splat(spec));
         }
 

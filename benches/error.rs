@@ -34,6 +34,18 @@ use std::time::Instant;
 const SECTION_BEGIN: &str = "<!-- error-bench:begin (written by `cargo bench --bench error`) -->";
 const SECTION_END: &str = "<!-- error-bench:end -->";
 const SECTION_HEADING: &str = "## Run time against error";
+/// How each budget is set, for the generated section.
+const SETTINGS: &str = "\
+Budgets. *AA n x n*: ours `--aa-samples n --aa-threshold 0` (adaptive, refining every pixel whose corners \
+differ at all), POV-Ray `+AM1 +A0.0 +Rn` (method 1, threshold 0), jitter as the scene says; n = 1 is AA \
+off on both. *Lens samples*: ours `--lens-samples`, POV-Ray `blur_samples` (at least 2). *Shadow samples*: \
+ours `--shadow-samples`, POV-Ray a circular `n x n` area light, n = ceil(sqrt(samples)) >= 2. *Gloss \
+samples*: ours `--gloss-samples`; POV-Ray has no glossy reflection, so the export is sharp and rendered once. \
+Effect scenes keep one pixel sample on both. Each renderer's reference is its own render at a far higher \
+count (table below). Both write OpenEXR: ours 32-bit float, POV-Ray 16-bit half float (Debian's 3.7 has \
+no other float output; half floats carry about 3 significant digits, below every error measured here). \
+Wall time: process start to exit (parse, BVH build, trace, image write); trace time: our `--stats` \
+`trace`, POV-Ray's `Trace Time`. Our binary is the `bench` profile build of this commit.\n";
 /// Where the DejaVu font of Debian's `fonts-dejavu-core` lives; the plot's
 /// text needs one TrueType font and nothing is bundled.
 const FONT_PATHS: &[&str] =
@@ -882,6 +894,7 @@ fn section_text(report: &Report, results: &[SceneResult]) -> String {
         report.minutes,
         report.povray_version
     );
+    let _ = writeln!(s, "{SETTINGS}");
     let _ = writeln!(s, "![RMSE against time, log-log, one panel per scene](error-vs-time.png)\n");
     let _ = writeln!(
         s,

@@ -227,7 +227,7 @@ struct Measured {
 struct Curve {
     renderer: Renderer,
     points: Vec<Measured>,
-    /// Wall and trace time of the reference render.
+    /// Wall time of the reference render.
     reference_wall: f64,
 }
 
@@ -1006,7 +1006,7 @@ fn update_performance_md(path: &Path, section: &str) -> Result<(), String> {
         (Some(begin), Some(end)) if end > begin => {
             format!("{}{}{}", &text[..begin], section.trim_end(), &text[end + SECTION_END.len()..])
         }
-        _ => format!("{}\n{SECTION_HEADING}\n\n{section}", text.trim_end()),
+        _ => format!("{}\n\n{SECTION_HEADING}\n\n{section}", text.trim_end()),
     };
     scenetool::util::write_atomic(path, new.as_bytes())
         .map_err(|e| format!("cannot write {}: {e}", path.display()))

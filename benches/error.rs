@@ -252,7 +252,11 @@ fn main() -> ExitCode {
 fn run() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let full = args.iter().any(|a| a == "--bench");
-    let filters: Vec<&String> = args.iter().filter(|a| !a.starts_with('-')).collect();
+    // Scene-name filters apply to the full run only: `cargo test NAME`
+    // hands its test-name filter to this binary too, and the smoke run
+    // must not fail over it.
+    let filters: Vec<&String> =
+        if full { args.iter().filter(|a| !a.starts_with('-')).collect() } else { Vec::new() };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let work =
         PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(if full { "error-bench" } else { "error-smoke" });

@@ -9,7 +9,11 @@
 //! - `primary/torus_1m_{1,2}_threads`: primary rays only, through pixel
 //!   centres, with rtbench's camera (the same rays as Embree's
 //!   `rtcIntersect1` mode), so the Mrays/s compare directly with
-//!   `/tmp/rtbench /tmp/m/mesh_1m.bin --threads 1,2`.
+//!   `/tmp/rtbench /tmp/m/mesh_1m.bin --threads 1,2`;
+//! - `prim_shadow/torus_1m_{1,2}_threads`: rtbench's `prim+shadow` mode:
+//!   the primary rays, and for every hit whose geometric normal (turned
+//!   towards the eye) faces rtbench's point light, one any-hit shadow ray
+//!   to the light; the rate counts both kinds of ray, as rtbench does.
 //!
 //! Run: `cargo bench --bench render` (one group: `cargo bench --bench render -- primary`).
 //! The figures and the commands are recorded in `docs/performance.md`.
@@ -18,6 +22,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::DVec3;
 use rayon::prelude::*;
 use scenetool::render::geometry::Mesh;
+use scenetool::render::integrator::offset;
 use scenetool::render::ray::Ray;
 use scenetool::render::world::{Scratch, World};
 use scenetool::render::{RenderSettings, render, trace_image};
@@ -143,6 +148,33 @@ fn primary_frame(world: &World) -> u64 {
         .sum()
 }
 
+/// One frame of rtbench's `prim+shadow` mode; returns the number of rays
+/// traced (primary + shadow), which is what the rate counts.
+fn prim_shadow_frame(world: &World) -> u64 {
+    (0..H)
+        .into_par_iter()
+        .map_init(Scratch::default, |scratch, y| {
+            let mut rays = 0u64;
+            for x in 0..W {
+                let ray = rtbench_ray(x, y);
+                rays += 1;
+                let Some(hit) = world.intersect(&ray, 0.0, f64::INFINITY, scratch) else { continue };
+                let s = world.surface(&ray, &hit);
+                let n = if s.n.dot(ray.d) < 0.0 { s.n } else { -s.n };
+                let to = LIGHT - s.p;
+                if n.dot(to) <= 0.0 {
+                    continue;
+                }
+                let dist = to.length();
+                rays += 1;
+                let shadow = Ray::new(offset(s.p, n, s.eps), to / dist);
+                std::hint::black_box(world.transmission(&shadow, dist, scratch));
+            }
+            rays
+        })
+        .sum()
+}
+
 fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("render");
     g.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(8));
@@ -178,6 +210,21 @@ fn benches(c: &mut Criterion) {
         let p = pool(threads);
         g.bench_function(format!("torus_1m_{threads}_threads"), |b| {
             b.iter(|| p.install(|| primary_frame(&world)))
+        });
+    }
+    g.finish();
+
+    // The throughput is counted per frame from the rays traced (the shadow
+    // rays depend on what the primary rays hit); the count is the same on
+    // every run, so it is measured once.
+    let rays = prim_shadow_frame(&world);
+    let mut g = c.benchmark_group("prim_shadow");
+    g.sample_size(20).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(6));
+    g.throughput(Throughput::Elements(rays));
+    for threads in [1, 2] {
+        let p = pool(threads);
+        g.bench_function(format!("torus_1m_{threads}_threads"), |b| {
+            b.iter(|| p.install(|| prim_shadow_frame(&world)))
         });
     }
     g.finish();

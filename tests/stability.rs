@@ -1035,7 +1035,7 @@ proptest! {
             // The hit lies on its triangle's plane (f32 tolerance).
             let n = mesh.normal(tri).normalize();
             let p = o + t * d;
-            let a = DVec3::from_array(mesh.tris[tri as usize][0].map(|x| x as f64));
+            let a = mesh.vertices(tri)[0];
             prop_assert!((p - a).dot(n).abs() <= 1e-5 * (1.0 + t));
         }
     }

@@ -273,7 +273,7 @@ impl World {
         }
         let Builder { mut leaves, materials, polyhedra, images, .. } = b;
         let meshes: Vec<Mesh> = polyhedra.par_iter().map(|p| Mesh::new(p)).collect();
-        let triangles = meshes.iter().map(|m| m.tris.len()).sum();
+        let triangles = meshes.iter().map(|m| m.triangles).sum();
         for leaf in &mut leaves {
             leaf.bounds = leaf.geom.bounds(&meshes).map(|bb| transform_bounds(&bb, leaf.xf.as_ref()));
         }

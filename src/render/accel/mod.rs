@@ -12,12 +12,15 @@
 
 pub mod bvh;
 pub mod octree;
+pub mod simd;
+pub mod wide;
 
 use std::fmt::Debug;
 use std::ops::{Add, Div, Mul, Sub};
 
 pub use bvh::{Aabb, BoxRay, Bvh, Node};
 pub use octree::Octree;
+pub use wide::Bvh4;
 
 /// The scalar a BVH is built and traversed in (`f32` or `f64`).
 pub trait Real:

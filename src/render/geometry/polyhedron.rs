@@ -1,13 +1,16 @@
 //! Type 8: polyhedron, a triangle mesh with its own BVH.
 //!
 //! The mesh is stored for traversal speed: `f32` vertices, three per
-//! triangle, in the BVH's leaf order (a leaf reads one contiguous run), and
-//! the `f32` ray data computed once per ray. The rest of the renderer works
+//! triangle, in packs of four triangles side by side ([`Tri4`], tested by
+//! one SIMD pass) in the BVH's leaf order (a leaf reads one contiguous run
+//! of packs), and the `f32` ray data computed once per ray. A triangle is
+//! named by its *slot*, `4 * pack + lane`. The rest of the renderer works
 //! in `f64`; the ray enters `f32` only here, and the hit point is rebuilt in
 //! `f64` on the triangle's plane (see [`Mesh::refine`]).
 
-use super::triangle::{self, WoopRay};
-use crate::render::accel::{Aabb, BoxRay, Bvh, Real};
+use super::triangle::{self, Tri4, WoopRay, WoopRay4};
+use crate::render::accel::simd::F4;
+use crate::render::accel::{Aabb, BoxRay, Bvh, Bvh4, Real};
 use crate::scene::Polyhedron;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -15,9 +18,14 @@ use rayon::prelude::*;
 /// A polyhedron ready for rendering.
 #[derive(Clone, Debug)]
 pub struct Mesh {
-    pub bvh: Bvh<f32>,
-    /// Triangles in leaf order.
-    pub tris: Vec<[[f32; 3]; 3]>,
+    /// The 4-wide tree collapsed from the binary SAH tree (whose leaf order
+    /// `tris` follows).
+    pub bvh: Bvh4,
+    /// Triangles in leaf order, four to a pack; each binary leaf starts a
+    /// new pack (unused lanes never hit).
+    pub packs: Vec<Tri4>,
+    /// The number of triangles (for statistics).
+    pub triangles: usize,
     /// Object-space bounds.
     pub bounds: Aabb<f64>,
 }
@@ -27,6 +35,7 @@ pub struct Mesh {
 pub struct MeshRay {
     pub boxes: BoxRay<f32>,
     pub woop: WoopRay<f32>,
+    pub woop4: WoopRay4,
 }
 
 impl MeshRay {
@@ -34,7 +43,8 @@ impl MeshRay {
     pub fn new(o: DVec3, d: DVec3) -> MeshRay {
         let o = [o.x as f32, o.y as f32, o.z as f32];
         let d = [d.x as f32, d.y as f32, d.z as f32];
-        MeshRay { boxes: BoxRay::new(o, d), woop: WoopRay::new(o, d) }
+        let woop = WoopRay::new(o, d);
+        MeshRay { boxes: BoxRay::new(o, d), woop, woop4: WoopRay4::new(&woop) }
     }
 }
 
@@ -98,38 +108,45 @@ impl Mesh {
             })
             .collect();
         let bvh = Bvh::build(&boxes);
-        let tris: Vec<[[f32; 3]; 3]> = bvh.order.par_iter().map(|&i| tris[i as usize]).collect();
+        // The binary leaves in leaf order, and where each one's packs start.
+        let leaves: Vec<(usize, usize)> =
+            bvh.nodes.iter().filter(|n| n.count > 0).map(|n| (n.offset as usize, n.count as usize)).collect();
+        let mut first_pack = vec![0u32; tris.len()];
+        let mut packs_so_far = 0u32;
+        for &(first, count) in &leaves {
+            first_pack[first] = packs_so_far;
+            packs_so_far += count.div_ceil(4) as u32;
+        }
+        let packs: Vec<Tri4> = leaves
+            .par_iter()
+            .flat_map_iter(|&(first, count)| {
+                let leaf: Vec<[[f32; 3]; 3]> =
+                    bvh.order[first..first + count].iter().map(|&i| tris[i as usize]).collect();
+                leaf.chunks(4).map(Tri4::new).collect::<Vec<_>>()
+            })
+            .collect();
         let b = bvh.bounds();
         let bounds = Aabb {
             min: [b.min[0] as f64, b.min[1] as f64, b.min[2] as f64],
             max: [b.max[0] as f64, b.max[1] as f64, b.max[2] as f64],
         };
-        Mesh { bvh, tris, bounds }
+        let bvh = Bvh4::collapse(&bvh, |first, count| (first_pack[first as usize], count.div_ceil(4)));
+        Mesh { bvh, packs, triangles: tris.len(), bounds }
     }
 
-    /// The nearest hit in `(t_min, t_max)`: its `t` and triangle (leaf order).
+    /// The nearest hit in `(t_min, t_max)`: its `t` and triangle slot.
     #[inline]
     pub fn first(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, u32)> {
-        let r = MeshRay::new(o, d);
         let mut best: Option<(f32, u32)> = None;
-        let skin = origin_skin(o, t_min);
-        let t_min = f32::from_f64_down(t_min);
-        self.bvh.traverse(&r.boxes, t_min, f32::from_f64_up(t_max), |first, end, t_max| {
-            for (i, tri) in self.tris[first..end].iter().enumerate() {
-                if let Some(h) = triangle::intersect(&r.woop, tri, t_min, *t_max) {
-                    if starts_on(tri, o, d, h.t, skin) {
-                        continue;
-                    }
-                    *t_max = h.t;
-                    best = Some((h.t, (first + i) as u32));
-                }
-            }
+        self.each_candidate(o, d, t_min, t_max, |t, slot, t_max| {
+            *t_max = t;
+            best = Some((t, slot));
             false
         });
         best.map(|(t, i)| (t as f64, i))
     }
 
-    /// Calls `f(t, triangle)` for hits in `(t_min, t_max)` in no particular
+    /// Calls `f(t, slot)` for hits in `(t_min, t_max)` in no particular
     /// order until it returns `true`.
     #[inline]
     pub fn for_each_hit(
@@ -140,17 +157,53 @@ impl Mesh {
         t_max: f64,
         mut f: impl FnMut(f64, u32) -> bool,
     ) {
+        self.each_candidate(o, d, t_min, t_max, |t, slot, _| f(t as f64, slot));
+    }
+
+    /// The one traversal behind [`Mesh::first`] and [`Mesh::for_each_hit`]:
+    /// calls `hit(t, slot, &mut t_max)` for every hit below the current
+    /// `t_max`, in leaf order within a leaf (so ties go to the first slot,
+    /// as a scalar loop would have it); `hit` may shrink `t_max` and
+    /// returns `true` to stop.
+    #[inline(always)]
+    fn each_candidate(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        t_min: f64,
+        t_max: f64,
+        mut hit: impl FnMut(f32, u32, &mut f32) -> bool,
+    ) {
         let r = MeshRay::new(o, d);
         let skin = origin_skin(o, t_min);
         let t_min = f32::from_f64_down(t_min);
-        let t_max = f32::from_f64_up(t_max);
-        self.bvh.traverse(&r.boxes, t_min, t_max, |first, end, _| {
-            for (i, tri) in self.tris[first..end].iter().enumerate() {
-                if let Some(h) = triangle::intersect(&r.woop, tri, t_min, t_max) {
-                    if starts_on(tri, o, d, h.t, skin) {
+        let t_min4 = F4::splat(t_min);
+        self.bvh.traverse(&r.boxes, t_min, f32::from_f64_up(t_max), |first, end, t_max| {
+            for p in first..end {
+                let pack = &self.packs[p];
+                let (hits, ts, on_edge) = triangle::intersect4(&r.woop4, pack, t_min4, F4::splat(*t_max));
+                let mut lanes = hits | on_edge;
+                if lanes == 0 {
+                    continue;
+                }
+                let ts = ts.to_array();
+                while lanes != 0 {
+                    let lane = lanes.trailing_zeros() as usize;
+                    lanes &= lanes - 1;
+                    let t = if on_edge & (1 << lane) != 0 {
+                        // An edge function of exactly 0: the scalar test
+                        // recomputes it in f64.
+                        match triangle::intersect(&r.woop, &pack.get(lane), t_min, *t_max) {
+                            Some(h) => h.t,
+                            None => continue,
+                        }
+                    } else {
+                        ts[lane]
+                    };
+                    if t >= *t_max || starts_on(&pack.get(lane), o, d, t, skin) {
                         continue;
                     }
-                    if f(h.t as f64, (first + i) as u32) {
+                    if hit(t, (4 * p + lane) as u32, t_max) {
                         return true;
                     }
                 }
@@ -159,9 +212,9 @@ impl Mesh {
         });
     }
 
-    /// A triangle's vertices (leaf order) in `f64`.
+    /// A triangle's vertices (by slot) in `f64`.
     pub fn vertices(&self, tri: u32) -> [DVec3; 3] {
-        let t = &self.tris[tri as usize];
+        let t = self.packs[tri as usize / 4].get(tri as usize % 4);
         let v = |p: [f32; 3]| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
         [v(t[0]), v(t[1]), v(t[2])]
     }

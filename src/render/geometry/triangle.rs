@@ -10,6 +10,7 @@
 //! meshes), as the paper prescribes.
 
 use crate::render::accel::Real;
+use crate::render::accel::simd::F4;
 
 /// The per-ray part of the test, computed once per ray.
 #[derive(Clone, Copy, Debug)]
@@ -92,6 +93,79 @@ pub fn intersect<R: Real>(r: &WoopRay<R>, v: &[[R; 3]; 3], t_min: R, t_max: R) -
     Some(TriHit { t, b: [u * inv, vv * inv, w * inv] })
 }
 
+/// Four `f32` triangles side by side (SoA): `v[vertex][axis]` holds that
+/// coordinate of all four. Unused lanes hold NaN vertices, which no ray
+/// hits (their `t` is NaN and fails the range test).
+#[derive(Clone, Copy, Debug)]
+pub struct Tri4 {
+    v: [[F4; 3]; 3],
+}
+
+impl Tri4 {
+    /// Packs up to four triangles.
+    pub fn new(tris: &[[[f32; 3]; 3]]) -> Tri4 {
+        let lane = |k: usize, vertex: usize, axis: usize| tris.get(k).map_or(f32::NAN, |t| t[vertex][axis]);
+        Tri4 {
+            v: std::array::from_fn(|vertex| {
+                std::array::from_fn(|axis| F4::new(std::array::from_fn(|k| lane(k, vertex, axis))))
+            }),
+        }
+    }
+
+    /// The triangle in one lane.
+    pub fn get(&self, lane: usize) -> [[f32; 3]; 3] {
+        self.v.map(|vertex| vertex.map(|c| c.to_array()[lane]))
+    }
+}
+
+/// The per-ray part of [`intersect4`]: [`WoopRay`] in four lanes.
+#[derive(Clone, Copy, Debug)]
+pub struct WoopRay4 {
+    o: [F4; 3],
+    k: [usize; 3],
+    s: [F4; 3],
+}
+
+impl WoopRay4 {
+    pub fn new(r: &WoopRay<f32>) -> WoopRay4 {
+        WoopRay4 { o: r.o.map(F4::splat), k: r.k, s: r.s.map(F4::splat) }
+    }
+}
+
+/// [`intersect`] on four triangles at once, with the same operations in
+/// the same order, so each lane computes the `t` the scalar test would.
+/// Returns the lanes hit in `(t_min, t_max)`, their `t`, and the lanes
+/// where an edge function is exactly 0: for those the scalar test (which
+/// recomputes them in `f64`) decides.
+#[inline(always)]
+pub fn intersect4(r: &WoopRay4, tri: &Tri4, t_min: F4, t_max: F4) -> (u32, F4, u32) {
+    let [kx, ky, kz] = r.k;
+    let sub = |p: &[F4; 3]| [p[kx] - r.o[kx], p[ky] - r.o[ky], p[kz] - r.o[kz]];
+    let a = sub(&tri.v[0]);
+    let b = sub(&tri.v[1]);
+    let c = sub(&tri.v[2]);
+    let (sx, sy, sz) = (r.s[0], r.s[1], r.s[2]);
+    let ax = a[0] - sx * a[2];
+    let ay = a[1] - sy * a[2];
+    let bx = b[0] - sx * b[2];
+    let by = b[1] - sy * b[2];
+    let cx = c[0] - sx * c[2];
+    let cy = c[1] - sy * c[2];
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    let zero = F4::splat(0.0);
+    let on_edge = u.eq(zero).or(v.eq(zero)).or(w.eq(zero));
+    let negative = u.lt(zero).or(v.lt(zero)).or(w.lt(zero));
+    let positive = u.gt(zero).or(v.gt(zero)).or(w.gt(zero));
+    let det = u + v + w;
+    let tt = u * (sz * a[2]) + v * (sz * b[2]) + w * (sz * c[2]);
+    let t = tt * (F4::splat(1.0) / det);
+    let in_range = t.gt(t_min).and(t.lt(t_max));
+    let rejected = negative.and(positive).or(det.eq(zero)).or(on_edge);
+    (rejected.andnot(in_range).bits(), t, on_edge.bits())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -113,6 +187,41 @@ mod tests {
         let r = WoopRay::new([0.25, 0.25, 1.0], [0.0, 0.0, 1.0]);
         assert!(intersect(&r, &v, 0.0, f64::INFINITY).is_none());
         assert_eq!(intersect(&r, &v, f64::NEG_INFINITY, f64::INFINITY).unwrap().t, -1.0);
+    }
+
+    #[test]
+    fn four_lanes_give_the_scalar_t_bit_for_bit() {
+        let mut s = 77u64;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 40) as f32) / (1u64 << 24) as f32 - 0.5
+        };
+        let mut hits = 0;
+        for _ in 0..2000 {
+            let tris: Vec<[[f32; 3]; 3]> =
+                (0..3).map(|_| std::array::from_fn(|_| [next(), next(), next() + 1.0])).collect();
+            let pack = Tri4::new(&tris);
+            let o = [0.3 * next(), 0.3 * next(), -1.0];
+            let d = [0.2 * next(), 0.2 * next(), 1.0 + next()];
+            let r = WoopRay::new(o, d);
+            let (mask, t, on_edge) =
+                intersect4(&WoopRay4::new(&r), &pack, F4::splat(0.0), F4::splat(f32::INFINITY));
+            assert_eq!(on_edge & 0b1000, 0);
+            assert_eq!(mask & 0b1000, 0, "the unused lane is never hit");
+            for (k, tri) in tris.iter().enumerate() {
+                assert_eq!(pack.get(k), *tri);
+                let scalar = intersect(&r, tri, 0.0, f32::INFINITY);
+                if on_edge & (1 << k) != 0 {
+                    continue;
+                }
+                assert_eq!(mask & (1 << k) != 0, scalar.is_some());
+                if let Some(h) = scalar {
+                    assert_eq!(h.t.to_bits(), t.to_array()[k].to_bits());
+                    hits += 1;
+                }
+            }
+        }
+        assert!(hits > 100, "{hits}");
     }
 
     #[test]

@@ -203,6 +203,10 @@ fn benches(c: &mut Criterion) {
     }
     g.finish();
 
+    // The checksum rtbench prints as "hits" per frame: the same rays on the
+    // same triangles hit the same number of times (up to silhouette pixels
+    // where rtbench's f32 camera rays and ours in f64 differ).
+    eprintln!("primary rays per frame: {}, hits: {}", W * H, primary_frame(&world));
     let mut g = c.benchmark_group("primary");
     g.sample_size(20).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(6));
     g.throughput(Throughput::Elements((W * H) as u64));

@@ -21,6 +21,7 @@
 
 use super::{Real, fmax, fmin};
 use rayon::prelude::*;
+use std::mem::MaybeUninit;
 
 /// An axis-aligned box; empty when `min > max`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -258,7 +259,9 @@ impl<R: Real> Bvh<R> {
         if self.nodes.is_empty() {
             return;
         }
-        let mut stack = [0u32; STACK_SIZE];
+        // Written before read (below `sp`): no zeroing per ray, which was a
+        // memset of 512 bytes on every scene-level traversal.
+        let mut stack: [MaybeUninit<u32>; STACK_SIZE] = [const { MaybeUninit::uninit() }; STACK_SIZE];
         let mut sp = 0usize;
         let mut index = 0usize;
         loop {
@@ -276,7 +279,7 @@ impl<R: Real> Bvh<R> {
                     } else {
                         (index + 1, node.offset as usize)
                     };
-                    stack[sp] = far as u32;
+                    stack[sp] = MaybeUninit::new(far as u32);
                     sp += 1;
                     index = near;
                     continue;
@@ -286,7 +289,8 @@ impl<R: Real> Bvh<R> {
                 return;
             }
             sp -= 1;
-            index = stack[sp] as usize;
+            // SAFETY: every slot below `sp` was written by the push above.
+            index = unsafe { stack[sp].assume_init() } as usize;
         }
     }
 

@@ -1,8 +1,10 @@
-//! Acceleration structures: one flat SAH BVH, generic over the scalar type.
+//! Acceleration structures: one flat SAH BVH, generic over the scalar type,
+//! and its 4-wide form for meshes.
 //!
 //! The same builder serves two users:
-//! - every polyhedron gets a `Bvh<f32>` over its triangles, whose triangles
-//!   are then stored in leaf order so a leaf reads contiguous memory;
+//! - every polyhedron gets a `Bvh<f32>` over its triangles, collapsed into
+//!   a 4-wide [`Bvh4`] (SIMD box tests, [`simd::F4`]); its triangles are
+//!   stored in leaf order, four to a pack, so a leaf reads contiguous memory;
 //! - the scene gets a `Bvh<f64>` over the world bounds of its bounded
 //!   objects (unbounded planes and quadrics are kept in a plain list beside
 //!   it, see [`super::world`]). The scene level stays in `f64` because its

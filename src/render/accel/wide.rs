@@ -151,9 +151,28 @@ impl Bvh4 {
     /// first, skipping waiting children whose entry lies beyond the current
     /// `t_max`. `leaf(first, end, &mut t_max)` tests primitives
     /// `first..end` in leaf order, may shrink `t_max` (closest hit) and
-    /// returns `true` to stop (any hit).
+    /// returns `true` to stop.
     #[inline]
-    pub fn traverse<F>(&self, ray: &BoxRay<f32>, t_min: f32, mut t_max: f32, mut leaf: F)
+    pub fn traverse<F>(&self, ray: &BoxRay<f32>, t_min: f32, t_max: f32, leaf: F)
+    where
+        F: FnMut(usize, usize, &mut f32) -> bool,
+    {
+        self.walk::<true, F>(ray, t_min, t_max, leaf)
+    }
+
+    /// [`Bvh4::traverse`] without sorting the children of a node by
+    /// distance: for queries that want every hit or any hit, where the
+    /// order does not matter (shadow rays, crossing lists).
+    #[inline]
+    pub fn traverse_any<F>(&self, ray: &BoxRay<f32>, t_min: f32, t_max: f32, leaf: F)
+    where
+        F: FnMut(usize, usize, &mut f32) -> bool,
+    {
+        self.walk::<false, F>(ray, t_min, t_max, leaf)
+    }
+
+    #[inline(always)]
+    fn walk<const ORDERED: bool, F>(&self, ray: &BoxRay<f32>, t_min: f32, mut t_max: f32, mut leaf: F)
     where
         F: FnMut(usize, usize, &mut f32) -> bool,
     {
@@ -178,23 +197,37 @@ impl Bvh4 {
             } else {
                 let node = &self.nodes[index as usize];
                 let (mask, near) = node.hit(&r, t_min4, F4::splat(t_max));
-                if mask != 0 {
+                if mask.is_power_of_two() {
+                    // One child hit (the common case deep in the tree).
+                    let k = mask.trailing_zeros() as usize;
+                    (index, count) = (node.index[k], node.count[k]);
+                    continue;
+                }
+                if mask != 0 && !ORDERED {
+                    let near = near.to_array();
+                    let mut lanes = mask;
+                    while lanes != 0 {
+                        let k = lanes.trailing_zeros() as usize;
+                        lanes &= lanes - 1;
+                        stack[sp] = MaybeUninit::new((near[k], node.index[k], node.count[k]));
+                        sp += 1;
+                    }
+                } else if mask != 0 {
                     let near = near.to_array();
                     // The hit children, sorted by entry distance, farthest
                     // first (at most four: insertion sort).
                     let mut hits = [(0.0f32, 0u32, 0u32); 4];
                     let mut n = 0;
-                    let mut lanes = mask;
-                    while lanes != 0 {
-                        let k = lanes.trailing_zeros() as usize;
-                        lanes &= lanes - 1;
-                        let entry = (near[k], node.index[k], node.count[k]);
+                    for (k, &entry) in near.iter().enumerate() {
+                        if mask & (1 << k) == 0 {
+                            continue;
+                        }
                         let mut j = n;
-                        while j > 0 && hits[j - 1].0 < entry.0 {
+                        while j > 0 && hits[j - 1].0 < entry {
                             hits[j] = hits[j - 1];
                             j -= 1;
                         }
-                        hits[j] = entry;
+                        hits[j] = (entry, node.index[k], node.count[k]);
                         n += 1;
                     }
                     for &entry in &hits[..n - 1] {

@@ -108,21 +108,20 @@ impl Mesh {
             })
             .collect();
         let bvh = Bvh::build(&boxes);
-        // The binary leaves in leaf order, and where each one's packs start.
-        let leaves: Vec<(usize, usize)> =
-            bvh.nodes.iter().filter(|n| n.count > 0).map(|n| (n.offset as usize, n.count as usize)).collect();
+        // Each binary leaf becomes a run of packs: `sources[k]` is the leaf
+        // order position and lane count of pack `k`, and `first_pack` maps
+        // a leaf's first position to its run.
         let mut first_pack = vec![0u32; tris.len()];
-        let mut packs_so_far = 0u32;
-        for &(first, count) in &leaves {
-            first_pack[first] = packs_so_far;
-            packs_so_far += count.div_ceil(4) as u32;
+        let mut sources: Vec<(u32, u32)> = Vec::with_capacity(tris.len() / 3 + 1);
+        for n in bvh.nodes.iter().filter(|n| n.count > 0) {
+            first_pack[n.offset as usize] = sources.len() as u32;
+            let (first, count) = (n.offset, n.count as u32);
+            sources.extend((0..count.div_ceil(4)).map(|k| (first + 4 * k, (count - 4 * k).min(4))));
         }
-        let packs: Vec<Tri4> = leaves
+        let packs: Vec<Tri4> = sources
             .par_iter()
-            .flat_map_iter(|&(first, count)| {
-                let leaf: Vec<[[f32; 3]; 3]> =
-                    bvh.order[first..first + count].iter().map(|&i| tris[i as usize]).collect();
-                leaf.chunks(4).map(Tri4::new).collect::<Vec<_>>()
+            .map(|&(first, lanes)| {
+                Tri4::from_fn(|k| (k < lanes as usize).then(|| tris[bvh.order[first as usize + k] as usize]))
             })
             .collect();
         let b = bvh.bounds();
@@ -138,7 +137,7 @@ impl Mesh {
     #[inline]
     pub fn first(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, u32)> {
         let mut best: Option<(f32, u32)> = None;
-        self.each_candidate(o, d, t_min, t_max, |t, slot, t_max| {
+        self.each_candidate::<true>(o, d, t_min, t_max, |t, slot, t_max| {
             *t_max = t;
             best = Some((t, slot));
             false
@@ -157,16 +156,17 @@ impl Mesh {
         t_max: f64,
         mut f: impl FnMut(f64, u32) -> bool,
     ) {
-        self.each_candidate(o, d, t_min, t_max, |t, slot, _| f(t as f64, slot));
+        self.each_candidate::<false>(o, d, t_min, t_max, |t, slot, _| f(t as f64, slot));
     }
 
     /// The one traversal behind [`Mesh::first`] and [`Mesh::for_each_hit`]:
     /// calls `hit(t, slot, &mut t_max)` for every hit below the current
     /// `t_max`, in leaf order within a leaf (so ties go to the first slot,
     /// as a scalar loop would have it); `hit` may shrink `t_max` and
-    /// returns `true` to stop.
+    /// returns `true` to stop. `ORDERED` visits the nearer boxes first (for
+    /// the closest hit); otherwise boxes come in tree order.
     #[inline(always)]
-    fn each_candidate(
+    fn each_candidate<const ORDERED: bool>(
         &self,
         o: DVec3,
         d: DVec3,
@@ -178,7 +178,7 @@ impl Mesh {
         let skin = origin_skin(o, t_min);
         let t_min = f32::from_f64_down(t_min);
         let t_min4 = F4::splat(t_min);
-        self.bvh.traverse(&r.boxes, t_min, f32::from_f64_up(t_max), |first, end, t_max| {
+        let visit = |first: usize, end: usize, t_max: &mut f32| {
             for p in first..end {
                 let pack = &self.packs[p];
                 let (hits, ts, on_edge) = triangle::intersect4(&r.woop4, pack, t_min4, F4::splat(*t_max));
@@ -209,7 +209,13 @@ impl Mesh {
                 }
             }
             false
-        });
+        };
+        let t_max = f32::from_f64_up(t_max);
+        if ORDERED {
+            self.bvh.traverse(&r.boxes, t_min, t_max, visit);
+        } else {
+            self.bvh.traverse_any(&r.boxes, t_min, t_max, visit);
+        }
     }
 
     /// A triangle's vertices (by slot) in `f64`.
@@ -267,6 +273,105 @@ mod tests {
         assert_eq!(ts.len(), 2);
         assert!((ts[1] - 3.7).abs() < 1e-6);
         assert!(m.first(DVec3::new(0.9, 0.9, -3.0), DVec3::Z, 0.0, f64::INFINITY).is_none());
+    }
+
+    /// A soup of small random triangles in the unit cube (seeded).
+    fn soup(n: usize) -> Polyhedron {
+        let mut s = 4242u64;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 40) as f64) / (1u64 << 24) as f64
+        };
+        let mut vertices = Vec::new();
+        let mut faces = Vec::new();
+        for i in 0..n as u32 {
+            let c = DVec3::new(next(), next(), next());
+            for _ in 0..3 {
+                vertices.push(c + 0.05 * DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5));
+            }
+            faces.push([3 * i, 3 * i + 1, 3 * i + 2]);
+        }
+        Polyhedron { vertices, faces }
+    }
+
+    /// Every crossing by brute force with the scalar watertight test: `t`
+    /// and the triangle's vertices.
+    fn brute(p: &Polyhedron, o: DVec3, d: DVec3) -> Vec<(f32, [[f32; 3]; 3])> {
+        let f = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32];
+        let r = WoopRay::new(f(o), f(d));
+        let mut hits: Vec<(f32, [[f32; 3]; 3])> = p
+            .faces
+            .iter()
+            .map(|face| face.map(|i| f(p.vertices[i as usize])))
+            .filter_map(|tri| triangle::intersect(&r, &tri, 0.0, f32::INFINITY).map(|h| (h.t, tri)))
+            .collect();
+        hits.sort_by(|a, b| a.0.total_cmp(&b.0));
+        hits
+    }
+
+    fn f32s(v: [DVec3; 3]) -> [[f32; 3]; 3] {
+        v.map(|p| [p.x as f32, p.y as f32, p.z as f32])
+    }
+
+    #[test]
+    fn closest_and_every_hit_agree_with_brute_force() {
+        let p = soup(3000);
+        let m = Mesh::new(&p);
+        assert_eq!(m.triangles, 3000);
+        let mut s = 99u64;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 40) as f64) / (1u64 << 24) as f64
+        };
+        let mut hit_rays = 0;
+        for _ in 0..500 {
+            let o = DVec3::new(next(), next(), -2.0);
+            let d = DVec3::new(0.2 * next() - 0.1, 0.2 * next() - 0.1, 1.0).normalize();
+            let want = brute(&p, o, d);
+            let got = m.first(o, d, 0.0, f64::INFINITY);
+            assert_eq!(got.map(|h| h.0 as f32), want.first().map(|h| h.0));
+            if let Some((_, slot)) = got {
+                hit_rays += 1;
+                // The slot names a triangle at that distance.
+                assert!(want.iter().any(|h| h.0 == want[0].0 && h.1 == f32s(m.vertices(slot))));
+            }
+            let mut all = Vec::new();
+            m.for_each_hit(o, d, 0.0, f64::INFINITY, |t, slot| {
+                all.push((t as f32, f32s(m.vertices(slot))));
+                false
+            });
+            all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.partial_cmp(&b.1).unwrap()));
+            let mut want = want;
+            want.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.partial_cmp(&b.1).unwrap()));
+            assert_eq!(all, want);
+            // Any hit: stopping at the first reported crossing.
+            let mut any = 0;
+            m.for_each_hit(o, d, 0.0, f64::INFINITY, |_, _| {
+                any += 1;
+                true
+            });
+            assert_eq!(any, want.len().min(1));
+        }
+        assert!(hit_rays > 100, "{hit_rays}");
+    }
+
+    #[test]
+    fn every_triangle_is_reachable() {
+        let p = soup(2000);
+        let m = Mesh::new(&p);
+        for face in &p.faces {
+            let v = face.map(|i| p.vertices[i as usize]);
+            let target = (v[0] + v[1] + v[2]) / 3.0;
+            let o = target - DVec3::new(0.1, 0.2, 3.0);
+            let d = target - o;
+            let tri = f32s(v);
+            let mut found = false;
+            m.for_each_hit(o, d, 0.0, f64::INFINITY, |_, slot| {
+                found |= f32s(m.vertices(slot)) == tri;
+                false
+            });
+            assert!(found, "{face:?}");
+        }
     }
 
     #[test]

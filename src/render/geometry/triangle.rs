@@ -104,7 +104,14 @@ pub struct Tri4 {
 impl Tri4 {
     /// Packs up to four triangles.
     pub fn new(tris: &[[[f32; 3]; 3]]) -> Tri4 {
-        let lane = |k: usize, vertex: usize, axis: usize| tris.get(k).map_or(f32::NAN, |t| t[vertex][axis]);
+        Tri4::from_fn(|k| tris.get(k).copied())
+    }
+
+    /// Packs `tri(0) .. tri(3)`; `None` leaves a lane unused.
+    #[inline]
+    pub fn from_fn(tri: impl Fn(usize) -> Option<[[f32; 3]; 3]>) -> Tri4 {
+        let tris: [Option<[[f32; 3]; 3]>; 4] = std::array::from_fn(tri);
+        let lane = |k: usize, vertex: usize, axis: usize| tris[k].map_or(f32::NAN, |t| t[vertex][axis]);
         Tri4 {
             v: std::array::from_fn(|vertex| {
                 std::array::from_fn(|axis| F4::new(std::array::from_fn(|k| lane(k, vertex, axis))))

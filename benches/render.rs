@@ -3,12 +3,16 @@
 //! - `render/showcase_640x480`: the built-in showcase, whole render;
 //! - `render/spheres_10k_640x480`: 10,000 spheres on a plane, whole render;
 //! - `render/torus_1m_640x480`: the 1,000,000-triangle bumpy torus of
-//!   `../shared/bench/embree/gen_mesh.py` (same formula, generated here),
+//!   `../shared/bench/embree/gen_mesh.py` (same formula, generated here and
+//!   rounded to f32 as the script does: the triangles of its `.bin` and
+//!   `.obj`; the hit count printed before the `primary` group is rtbench's
+//!   checksum),
 //!   whole render (primary + shadow rays), BVH prebuilt;
 //! - `bvh/build_1m`: building the polyhedron BVH over those triangles;
 //! - `primary/torus_1m_{1,2}_threads`: primary rays only, through pixel
-//!   centres, with rtbench's camera (the same rays as Embree's
-//!   `rtcIntersect1` mode), so the Mrays/s compare directly with
+//!   centres, with rtbench's camera, in rtbench's order (16 x 16 tiles
+//!   handed out one at a time): the same rays as Embree's
+//!   `rtcIntersect1` mode, so the Mrays/s compare directly with
 //!   `/tmp/rtbench /tmp/m/mesh_1m.bin --threads 1,2`;
 //! - `prim_shadow/torus_1m_{1,2}_threads`: rtbench's `prim+shadow` mode:
 //!   the primary rays, and for every hit whose geometric normal (turned
@@ -136,43 +140,52 @@ fn pool(threads: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap()
 }
 
-/// One frame of rtbench's primary rays; returns the hit count (checksum).
-fn primary_frame(world: &World) -> u64 {
-    (0..H)
+/// rtbench's work order: 16 x 16 pixel tiles, row by row, handed out to the
+/// threads one at a time; `pixel` runs for every pixel of a tile.
+const TILE: u32 = 16;
+
+fn by_tiles(pixel: impl Fn(u32, u32, &mut Scratch) -> u64 + Sync) -> u64 {
+    let across = W.div_ceil(TILE);
+    (0..across * H.div_ceil(TILE))
         .into_par_iter()
-        .map_init(Scratch::default, |scratch, y| {
-            (0..W)
-                .filter(|&x| world.intersect(&rtbench_ray(x, y), 0.0, f64::INFINITY, scratch).is_some())
-                .count() as u64
+        .with_max_len(1)
+        .map_init(Scratch::default, |scratch, tile| {
+            let (x0, y0) = ((tile % across) * TILE, (tile / across) * TILE);
+            let mut sum = 0;
+            for y in y0..(y0 + TILE).min(H) {
+                for x in x0..(x0 + TILE).min(W) {
+                    sum += pixel(x, y, scratch);
+                }
+            }
+            sum
         })
         .sum()
+}
+
+/// One frame of rtbench's primary rays; returns the hit count (checksum).
+fn primary_frame(world: &World) -> u64 {
+    by_tiles(|x, y, scratch| {
+        world.intersect(&rtbench_ray(x, y), 0.0, f64::INFINITY, scratch).is_some() as u64
+    })
 }
 
 /// One frame of rtbench's `prim+shadow` mode; returns the number of rays
 /// traced (primary + shadow), which is what the rate counts.
 fn prim_shadow_frame(world: &World) -> u64 {
-    (0..H)
-        .into_par_iter()
-        .map_init(Scratch::default, |scratch, y| {
-            let mut rays = 0u64;
-            for x in 0..W {
-                let ray = rtbench_ray(x, y);
-                rays += 1;
-                let Some(hit) = world.intersect(&ray, 0.0, f64::INFINITY, scratch) else { continue };
-                let s = world.surface(&ray, &hit);
-                let n = if s.n.dot(ray.d) < 0.0 { s.n } else { -s.n };
-                let to = LIGHT - s.p;
-                if n.dot(to) <= 0.0 {
-                    continue;
-                }
-                let dist = to.length();
-                rays += 1;
-                let shadow = Ray::new(offset(s.p, n, s.eps), to / dist);
-                std::hint::black_box(world.transmission(&shadow, dist, scratch));
-            }
-            rays
-        })
-        .sum()
+    by_tiles(|x, y, scratch| {
+        let ray = rtbench_ray(x, y);
+        let Some(hit) = world.intersect(&ray, 0.0, f64::INFINITY, scratch) else { return 1 };
+        let s = world.surface(&ray, &hit);
+        let n = if s.n.dot(ray.d) < 0.0 { s.n } else { -s.n };
+        let to = LIGHT - s.p;
+        if n.dot(to) <= 0.0 {
+            return 1;
+        }
+        let dist = to.length();
+        let shadow = Ray::new(offset(s.p, n, s.eps), to / dist);
+        std::hint::black_box(world.transmission(&shadow, dist, scratch));
+        2
+    })
 }
 
 fn benches(c: &mut Criterion) {

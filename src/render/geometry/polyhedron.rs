@@ -118,18 +118,25 @@ impl Mesh {
             let (first, count) = (n.offset, n.count as u32);
             sources.extend((0..count.div_ceil(4)).map(|k| (first + 4 * k, (count - 4 * k).min(4))));
         }
-        let packs: Vec<Tri4> = sources
-            .par_iter()
-            .map(|&(first, lanes)| {
-                Tri4::from_fn(|k| (k < lanes as usize).then(|| tris[bvh.order[first as usize + k] as usize]))
-            })
-            .collect();
         let b = bvh.bounds();
         let bounds = Aabb {
             min: [b.min[0] as f64, b.min[1] as f64, b.min[2] as f64],
             max: [b.max[0] as f64, b.max[1] as f64, b.max[2] as f64],
         };
-        let bvh = Bvh4::collapse(&bvh, |first, count| (first_pack[first as usize], count.div_ceil(4)));
+        // The collapse is sequential; it runs beside the parallel gather.
+        let (packs, bvh) = rayon::join(
+            || {
+                sources
+                    .par_iter()
+                    .map(|&(first, lanes)| {
+                        Tri4::from_fn(|k| {
+                            (k < lanes as usize).then(|| tris[bvh.order[first as usize + k] as usize])
+                        })
+                    })
+                    .collect::<Vec<Tri4>>()
+            },
+            || Bvh4::collapse(&bvh, |first, count| (first_pack[first as usize], count.div_ceil(4))),
+        );
         Mesh { bvh, packs, triangles: tris.len(), bounds }
     }
 

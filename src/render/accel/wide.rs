@@ -212,6 +212,17 @@ impl Bvh4 {
                         stack[sp] = MaybeUninit::new((near[k], node.index[k], node.count[k]));
                         sp += 1;
                     }
+                } else if (mask & mask.wrapping_sub(1)).is_power_of_two() {
+                    // Two children hit: nearer first (on a tie the later
+                    // lane, as the general sort below has it).
+                    let near = near.to_array();
+                    let a = mask.trailing_zeros() as usize;
+                    let b = (mask & mask.wrapping_sub(1)).trailing_zeros() as usize;
+                    let (first, second) = if near[b] <= near[a] { (b, a) } else { (a, b) };
+                    stack[sp] = MaybeUninit::new((near[second], node.index[second], node.count[second]));
+                    sp += 1;
+                    (index, count) = (node.index[first], node.count[first]);
+                    continue;
                 } else if mask != 0 {
                     let near = near.to_array();
                     // The hit children, sorted by entry distance, farthest

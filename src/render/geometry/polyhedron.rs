@@ -1,13 +1,16 @@
 //! Type 8: polyhedron, a triangle mesh with its own BVH.
 //!
 //! The mesh is stored for traversal speed: `f32` vertices, three per
-//! triangle, in the BVH's leaf order (a leaf reads one contiguous run), and
-//! the `f32` ray data computed once per ray. The rest of the renderer works
+//! triangle, in packs of four triangles side by side ([`Tri4`], tested by
+//! one SIMD pass) in the BVH's leaf order (a leaf reads one contiguous run
+//! of packs), and the `f32` ray data computed once per ray. A triangle is
+//! named by its *slot*, `4 * pack + lane`. The rest of the renderer works
 //! in `f64`; the ray enters `f32` only here, and the hit point is rebuilt in
 //! `f64` on the triangle's plane (see [`Mesh::refine`]).
 
-use super::triangle::{self, WoopRay};
-use crate::render::accel::{Aabb, BoxRay, Bvh, Real};
+use super::triangle::{self, Tri4, WoopRay, WoopRay4};
+use crate::render::accel::simd::F4;
+use crate::render::accel::{Aabb, BoxRay, Bvh, Bvh4, Real};
 use crate::scene::Polyhedron;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -15,9 +18,14 @@ use rayon::prelude::*;
 /// A polyhedron ready for rendering.
 #[derive(Clone, Debug)]
 pub struct Mesh {
-    pub bvh: Bvh<f32>,
-    /// Triangles in leaf order.
-    pub tris: Vec<[[f32; 3]; 3]>,
+    /// The 4-wide tree collapsed from the binary SAH tree (whose leaf order
+    /// `tris` follows).
+    pub bvh: Bvh4,
+    /// Triangles in leaf order, four to a pack; each binary leaf starts a
+    /// new pack (unused lanes never hit).
+    pub packs: Vec<Tri4>,
+    /// The number of triangles (for statistics).
+    pub triangles: usize,
     /// Object-space bounds.
     pub bounds: Aabb<f64>,
 }
@@ -27,6 +35,7 @@ pub struct Mesh {
 pub struct MeshRay {
     pub boxes: BoxRay<f32>,
     pub woop: WoopRay<f32>,
+    pub woop4: WoopRay4,
 }
 
 impl MeshRay {
@@ -34,7 +43,8 @@ impl MeshRay {
     pub fn new(o: DVec3, d: DVec3) -> MeshRay {
         let o = [o.x as f32, o.y as f32, o.z as f32];
         let d = [d.x as f32, d.y as f32, d.z as f32];
-        MeshRay { boxes: BoxRay::new(o, d), woop: WoopRay::new(o, d) }
+        let woop = WoopRay::new(o, d);
+        MeshRay { boxes: BoxRay::new(o, d), woop, woop4: WoopRay4::new(&woop) }
     }
 }
 
@@ -98,38 +108,51 @@ impl Mesh {
             })
             .collect();
         let bvh = Bvh::build(&boxes);
-        let tris: Vec<[[f32; 3]; 3]> = bvh.order.par_iter().map(|&i| tris[i as usize]).collect();
+        // Each binary leaf becomes a run of packs: `sources[k]` is the leaf
+        // order position and lane count of pack `k`, and `first_pack` maps
+        // a leaf's first position to its run.
+        let mut first_pack = vec![0u32; tris.len()];
+        let mut sources: Vec<(u32, u32)> = Vec::with_capacity(tris.len() / 3 + 1);
+        for n in bvh.nodes.iter().filter(|n| n.count > 0) {
+            first_pack[n.offset as usize] = sources.len() as u32;
+            let (first, count) = (n.offset, n.count as u32);
+            sources.extend((0..count.div_ceil(4)).map(|k| (first + 4 * k, (count - 4 * k).min(4))));
+        }
         let b = bvh.bounds();
         let bounds = Aabb {
             min: [b.min[0] as f64, b.min[1] as f64, b.min[2] as f64],
             max: [b.max[0] as f64, b.max[1] as f64, b.max[2] as f64],
         };
-        Mesh { bvh, tris, bounds }
+        // The collapse is sequential; it runs beside the parallel gather.
+        let (packs, bvh) = rayon::join(
+            || {
+                sources
+                    .par_iter()
+                    .map(|&(first, lanes)| {
+                        Tri4::from_fn(|k| {
+                            (k < lanes as usize).then(|| tris[bvh.order[first as usize + k] as usize])
+                        })
+                    })
+                    .collect::<Vec<Tri4>>()
+            },
+            || Bvh4::collapse(&bvh, |first, count| (first_pack[first as usize], count.div_ceil(4))),
+        );
+        Mesh { bvh, packs, triangles: tris.len(), bounds }
     }
 
-    /// The nearest hit in `(t_min, t_max)`: its `t` and triangle (leaf order).
+    /// The nearest hit in `(t_min, t_max)`: its `t` and triangle slot.
     #[inline]
     pub fn first(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, u32)> {
-        let r = MeshRay::new(o, d);
         let mut best: Option<(f32, u32)> = None;
-        let skin = origin_skin(o, t_min);
-        let t_min = f32::from_f64_down(t_min);
-        self.bvh.traverse(&r.boxes, t_min, f32::from_f64_up(t_max), |first, end, t_max| {
-            for (i, tri) in self.tris[first..end].iter().enumerate() {
-                if let Some(h) = triangle::intersect(&r.woop, tri, t_min, *t_max) {
-                    if starts_on(tri, o, d, h.t, skin) {
-                        continue;
-                    }
-                    *t_max = h.t;
-                    best = Some((h.t, (first + i) as u32));
-                }
-            }
+        self.each_candidate::<true>(o, d, t_min, t_max, |t, slot, t_max| {
+            *t_max = t;
+            best = Some((t, slot));
             false
         });
         best.map(|(t, i)| (t as f64, i))
     }
 
-    /// Calls `f(t, triangle)` for hits in `(t_min, t_max)` in no particular
+    /// Calls `f(t, slot)` for hits in `(t_min, t_max)` in no particular
     /// order until it returns `true`.
     #[inline]
     pub fn for_each_hit(
@@ -140,28 +163,71 @@ impl Mesh {
         t_max: f64,
         mut f: impl FnMut(f64, u32) -> bool,
     ) {
+        self.each_candidate::<false>(o, d, t_min, t_max, |t, slot, _| f(t as f64, slot));
+    }
+
+    /// The one traversal behind [`Mesh::first`] and [`Mesh::for_each_hit`]:
+    /// calls `hit(t, slot, &mut t_max)` for every hit below the current
+    /// `t_max`, in leaf order within a leaf (so ties go to the first slot,
+    /// as a scalar loop would have it); `hit` may shrink `t_max` and
+    /// returns `true` to stop. `ORDERED` visits the nearer boxes first (for
+    /// the closest hit); otherwise boxes come in tree order.
+    #[inline(always)]
+    fn each_candidate<const ORDERED: bool>(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        t_min: f64,
+        t_max: f64,
+        mut hit: impl FnMut(f32, u32, &mut f32) -> bool,
+    ) {
         let r = MeshRay::new(o, d);
         let skin = origin_skin(o, t_min);
         let t_min = f32::from_f64_down(t_min);
-        let t_max = f32::from_f64_up(t_max);
-        self.bvh.traverse(&r.boxes, t_min, t_max, |first, end, _| {
-            for (i, tri) in self.tris[first..end].iter().enumerate() {
-                if let Some(h) = triangle::intersect(&r.woop, tri, t_min, t_max) {
-                    if starts_on(tri, o, d, h.t, skin) {
+        let t_min4 = F4::splat(t_min);
+        let visit = |first: usize, end: usize, t_max: &mut f32| {
+            for p in first..end {
+                let pack = &self.packs[p];
+                let (hits, ts, on_edge) = triangle::intersect4(&r.woop4, pack, t_min4, F4::splat(*t_max));
+                let mut lanes = hits | on_edge;
+                if lanes == 0 {
+                    continue;
+                }
+                let ts = ts.to_array();
+                while lanes != 0 {
+                    let lane = lanes.trailing_zeros() as usize;
+                    lanes &= lanes - 1;
+                    let t = if on_edge & (1 << lane) != 0 {
+                        // An edge function of exactly 0: the scalar test
+                        // recomputes it in f64.
+                        match triangle::intersect(&r.woop, &pack.get(lane), t_min, *t_max) {
+                            Some(h) => h.t,
+                            None => continue,
+                        }
+                    } else {
+                        ts[lane]
+                    };
+                    if t >= *t_max || starts_on(&pack.get(lane), o, d, t, skin) {
                         continue;
                     }
-                    if f(h.t as f64, (first + i) as u32) {
+                    if hit(t, (4 * p + lane) as u32, t_max) {
                         return true;
                     }
                 }
             }
             false
-        });
+        };
+        let t_max = f32::from_f64_up(t_max);
+        if ORDERED {
+            self.bvh.traverse(&r.boxes, t_min, t_max, visit);
+        } else {
+            self.bvh.traverse_any(&r.boxes, t_min, t_max, visit);
+        }
     }
 
-    /// A triangle's vertices (leaf order) in `f64`.
+    /// A triangle's vertices (by slot) in `f64`.
     pub fn vertices(&self, tri: u32) -> [DVec3; 3] {
-        let t = &self.tris[tri as usize];
+        let t = self.packs[tri as usize / 4].get(tri as usize % 4);
         let v = |p: [f32; 3]| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
         [v(t[0]), v(t[1]), v(t[2])]
     }
@@ -214,6 +280,105 @@ mod tests {
         assert_eq!(ts.len(), 2);
         assert!((ts[1] - 3.7).abs() < 1e-6);
         assert!(m.first(DVec3::new(0.9, 0.9, -3.0), DVec3::Z, 0.0, f64::INFINITY).is_none());
+    }
+
+    /// A soup of small random triangles in the unit cube (seeded).
+    fn soup(n: usize) -> Polyhedron {
+        let mut s = 4242u64;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 40) as f64) / (1u64 << 24) as f64
+        };
+        let mut vertices = Vec::new();
+        let mut faces = Vec::new();
+        for i in 0..n as u32 {
+            let c = DVec3::new(next(), next(), next());
+            for _ in 0..3 {
+                vertices.push(c + 0.05 * DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5));
+            }
+            faces.push([3 * i, 3 * i + 1, 3 * i + 2]);
+        }
+        Polyhedron { vertices, faces }
+    }
+
+    /// Every crossing by brute force with the scalar watertight test: `t`
+    /// and the triangle's vertices.
+    fn brute(p: &Polyhedron, o: DVec3, d: DVec3) -> Vec<(f32, [[f32; 3]; 3])> {
+        let f = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32];
+        let r = WoopRay::new(f(o), f(d));
+        let mut hits: Vec<(f32, [[f32; 3]; 3])> = p
+            .faces
+            .iter()
+            .map(|face| face.map(|i| f(p.vertices[i as usize])))
+            .filter_map(|tri| triangle::intersect(&r, &tri, 0.0, f32::INFINITY).map(|h| (h.t, tri)))
+            .collect();
+        hits.sort_by(|a, b| a.0.total_cmp(&b.0));
+        hits
+    }
+
+    fn f32s(v: [DVec3; 3]) -> [[f32; 3]; 3] {
+        v.map(|p| [p.x as f32, p.y as f32, p.z as f32])
+    }
+
+    #[test]
+    fn closest_and_every_hit_agree_with_brute_force() {
+        let p = soup(3000);
+        let m = Mesh::new(&p);
+        assert_eq!(m.triangles, 3000);
+        let mut s = 99u64;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 40) as f64) / (1u64 << 24) as f64
+        };
+        let mut hit_rays = 0;
+        for _ in 0..500 {
+            let o = DVec3::new(next(), next(), -2.0);
+            let d = DVec3::new(0.2 * next() - 0.1, 0.2 * next() - 0.1, 1.0).normalize();
+            let want = brute(&p, o, d);
+            let got = m.first(o, d, 0.0, f64::INFINITY);
+            assert_eq!(got.map(|h| h.0 as f32), want.first().map(|h| h.0));
+            if let Some((_, slot)) = got {
+                hit_rays += 1;
+                // The slot names a triangle at that distance.
+                assert!(want.iter().any(|h| h.0 == want[0].0 && h.1 == f32s(m.vertices(slot))));
+            }
+            let mut all = Vec::new();
+            m.for_each_hit(o, d, 0.0, f64::INFINITY, |t, slot| {
+                all.push((t as f32, f32s(m.vertices(slot))));
+                false
+            });
+            all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.partial_cmp(&b.1).unwrap()));
+            let mut want = want;
+            want.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.partial_cmp(&b.1).unwrap()));
+            assert_eq!(all, want);
+            // Any hit: stopping at the first reported crossing.
+            let mut any = 0;
+            m.for_each_hit(o, d, 0.0, f64::INFINITY, |_, _| {
+                any += 1;
+                true
+            });
+            assert_eq!(any, want.len().min(1));
+        }
+        assert!(hit_rays > 100, "{hit_rays}");
+    }
+
+    #[test]
+    fn every_triangle_is_reachable() {
+        let p = soup(2000);
+        let m = Mesh::new(&p);
+        for face in &p.faces {
+            let v = face.map(|i| p.vertices[i as usize]);
+            let target = (v[0] + v[1] + v[2]) / 3.0;
+            let o = target - DVec3::new(0.1, 0.2, 3.0);
+            let d = target - o;
+            let tri = f32s(v);
+            let mut found = false;
+            m.for_each_hit(o, d, 0.0, f64::INFINITY, |_, slot| {
+                found |= f32s(m.vertices(slot)) == tri;
+                false
+            });
+            assert!(found, "{face:?}");
+        }
     }
 
     #[test]

@@ -106,8 +106,8 @@ pub struct Scratch {
     /// Inside the fan of a blurred reflection or refraction: further glossy
     /// bounces take one sample each instead of fanning out again.
     pub fanned: bool,
-    /// Objects an any-hit octree traversal has already seen.
-    pub seen: Vec<u32>,
+    /// Which objects the current octree query has already handed out.
+    pub octree_mailbox: super::accel::octree::Mailbox,
 }
 
 impl Default for Scratch {
@@ -116,7 +116,7 @@ impl Default for Scratch {
             csg: CsgScratch::default(),
             rng: super::sampling::Rng::new(0, 0, 0),
             fanned: false,
-            seen: Vec::new(),
+            octree_mailbox: Default::default(),
         }
     }
 }
@@ -391,7 +391,18 @@ impl World {
                 false
             }),
             SceneAccel::Octree(tree) => {
-                tree.traverse(&br, t_min, t_max, |i, t| visit(self.bounded[i as usize], t))
+                // `visit` holds `scratch`, and the traversal needs its
+                // mailbox: the same step with the mailbox taken out.
+                let mut mailbox = std::mem::take(&mut scratch.octree_mailbox);
+                tree.traverse(&br, t_min, t_max, &mut mailbox, |i, t_max| {
+                    let object = self.bounded[i as usize];
+                    if let Some(h) = self.hit_object(object, ray, t_min, *t_max, scratch) {
+                        *t_max = h.t;
+                        best = Some(h);
+                    }
+                    false
+                });
+                scratch.octree_mailbox = mailbox;
             }
             SceneAccel::List => {
                 let mut t = t_max;
@@ -469,17 +480,13 @@ impl World {
                 false
             }),
             SceneAccel::Octree(tree) => {
-                // An object can sit in several leaves: attenuate once.
-                let mut seen = std::mem::take(&mut scratch.seen);
-                seen.clear();
-                tree.traverse(&br, 0.0, t_max, |i, _| {
-                    if seen.contains(&i) {
-                        return false;
-                    }
-                    seen.push(i);
+                // The traversal hands out an object in several leaves once,
+                // so it attenuates once.
+                let mut mailbox = std::mem::take(&mut scratch.octree_mailbox);
+                tree.traverse(&br, 0.0, t_max, &mut mailbox, |i, _| {
                     self.attenuate(self.bounded[i as usize], ray, t_max, scratch, &mut s)
                 });
-                scratch.seen = seen;
+                scratch.octree_mailbox = mailbox;
             }
             SceneAccel::List => {
                 for &object in &self.bounded {

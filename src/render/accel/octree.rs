@@ -1,45 +1,151 @@
 //! The octree of the format's effects block: objects go by their bounding
-//! boxes into an octree with at most "max objects per leaf" per leaf (and a
-//! depth limit); an object overlapping several leaves is listed in each.
-//! Unbounded objects are not in it (the world tests them separately).
+//! boxes into an octree of cubes, split in eight while a node holds more
+//! than "max objects per leaf" (and within a depth limit, and only while a
+//! split separates something); an object overlapping several leaves is
+//! listed in each. Unbounded objects are not in it (the world tests them
+//! separately).
 //!
-//! Traversal visits the children a ray enters in order of entry distance
-//! and stops once the nearest hit found is nearer than the next child, so
-//! closest-hit queries stay ordered; any-hit queries must skip objects they
-//! already saw (an object can be in several leaves).
+//! Traversal is the parametric algorithm of Revelles, Ureña and Lastra
+//! (2000, "An efficient parametric algorithm for octree traversal"): the
+//! ray's crossing times of a node's three mid-planes, together with the
+//! node's entry and exit times per axis, give the children the ray crosses
+//! in order, with no box test per child. The ray is mirrored so that every
+//! direction component is non-negative (the child index is flipped back by
+//! a mask), which leaves one rule for every ray. It runs iteratively over a
+//! fixed stack, nearer nodes first, and stops once the next node starts
+//! beyond the current `t_max`, so closest-hit queries stay ordered.
+//!
+//! An object listed in several leaves is handed to the caller once per ray
+//! (a [`Mailbox`] of per-object ray stamps): for closest hit a second test
+//! could not find anything new (the first one already searched the whole
+//! interval, and `t_max` only shrinks), and any-hit (shadow) queries must
+//! not attenuate twice.
 
-use super::bvh::{Aabb, BoxRay, Node};
+use super::bvh::{Aabb, BoxRay};
 
 /// Levels below the root at most.
 pub const MAX_DEPTH: u32 = 8;
 
+/// A ray crosses at most four of a node's children, so each level pushes at
+/// most three more entries than it pops; plus three spare slots that the
+/// branch-free push writes past the top.
+const STACK_SIZE: usize = 3 * MAX_DEPTH as usize + 5;
+
+/// Objects are put in every cell their box comes within this fraction of
+/// the root's size of: traversal computes a cell's entry and exit times with
+/// rounding, and an object touching a cell boundary must not fall between
+/// the two cells.
+const CELL_MARGIN: f64 = 1e-9;
+
 #[derive(Clone, Debug, PartialEq)]
 struct OctNode {
-    bounds: Aabb<f64>,
+    /// The cube's centre: where the mid-planes are.
+    mid: [f64; 3],
     /// Index of the first of eight consecutive children; 0 for a leaf.
     first_child: u32,
     /// A leaf's objects: `items[start..start + len]`.
     start: u32,
     len: u32,
+    /// Bit c set where child c is not an empty leaf (the traversal skips
+    /// the others without loading them).
+    occupied: u8,
+}
+
+impl OctNode {
+    fn is_leaf(&self) -> bool {
+        self.first_child == 0
+    }
 }
 
 /// An octree over object boxes.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Octree {
     nodes: Vec<OctNode>,
     /// Leaf contents: input indices.
     items: Vec<u32>,
+    /// Per node: for a leaf, the box around its objects within its cell
+    /// (a ray through the empty part of a cell skips the object tests).
+    content: Vec<Aabb<f64>>,
+    root: Aabb<f64>,
+    /// Number of input boxes (the size a [`Mailbox`] needs).
+    objects: usize,
 }
 
-fn overlaps(a: &Aabb<f64>, b: &Aabb<f64>) -> bool {
-    (0..3).all(|k| a.min[k] <= b.max[k] && b.min[k] <= a.max[k])
+impl Default for Octree {
+    fn default() -> Octree {
+        Octree { nodes: Vec::new(), items: Vec::new(), content: Vec::new(), root: Aabb::EMPTY, objects: 0 }
+    }
+}
+
+/// Per-thread record of which objects the current query has already handed
+/// out: the query's stamp per object, a new stamp per query, so starting a
+/// query costs nothing and checking an object is one load.
+#[derive(Clone, Debug, Default)]
+pub struct Mailbox {
+    stamps: Vec<u32>,
+    current: u32,
+}
+
+impl Mailbox {
+    fn begin(&mut self, objects: usize) {
+        if self.stamps.len() < objects {
+            self.stamps.resize(objects, 0);
+        }
+        self.current = self.current.wrapping_add(1);
+        if self.current == 0 {
+            // After 2^32 queries old stamps could match again.
+            self.stamps.fill(0);
+            self.current = 1;
+        }
+    }
+
+    /// `true` the first time `object` is offered in the current query.
+    #[inline]
+    fn first_visit(&mut self, object: u32) -> bool {
+        let stamp = &mut self.stamps[object as usize];
+        let first = *stamp != self.current;
+        *stamp = self.current;
+        first
+    }
+}
+
+fn overlaps(a: &Aabb<f64>, b: &Aabb<f64>, margin: f64) -> bool {
+    (0..3).all(|k| a.min[k] <= b.max[k] + margin && b.min[k] <= a.max[k] + margin)
+}
+
+/// A node waiting to be visited, with the times the ray enters and leaves
+/// it.
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    node: u32,
+    enter: f64,
+    exit: f64,
+}
+
+/// Stands in for an infinite inverse direction component (a zero or
+/// subnormal component): every time stays a finite product or a clean
+/// +-inf, never 0 * inf, i.e. the traversal is exact for a ray whose
+/// component is +-1e-300 instead, which crosses the same cells (objects
+/// touching a cell boundary are listed on both sides).
+const HUGE_INVERSE: f64 = 1e300;
+
+/// `f64::max` and `min` without their NaN rules (a single instruction each;
+/// no time here is NaN, see [`HUGE_INVERSE`]).
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
+#[inline(always)]
+fn smaller(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
 }
 
 impl Octree {
     /// Builds over `boxes` with at most `max_per_leaf` objects per leaf
     /// (where the depth limit and overlaps allow).
     pub fn build(boxes: &[Aabb<f64>], max_per_leaf: usize) -> Octree {
-        let mut tree = Octree::default();
+        let mut tree = Octree { objects: boxes.len(), ..Octree::default() };
         if boxes.is_empty() {
             return tree;
         }
@@ -54,14 +160,34 @@ impl Octree {
         let size = (0..3).map(|k| root.max[k] - root.min[k]).fold(0.0, f64::max);
         let centre: [f64; 3] = std::array::from_fn(|k| 0.5 * (root.min[k] + root.max[k]));
         let half = 0.5 * size * (1.0 + 1e-9) + 1e-300;
-        let cube = Aabb { min: centre.map(|c| c - half), max: centre.map(|c| c + half) };
-        tree.nodes.push(OctNode { bounds: cube, first_child: 0, start: 0, len: 0 });
+        tree.root = Aabb { min: centre.map(|c| c - half), max: centre.map(|c| c + half) };
+        tree.nodes.push(OctNode { mid: centre, first_child: 0, start: 0, len: 0, occupied: 0 });
+        tree.content.push(Aabb::EMPTY);
         let all: Vec<u32> = (0..boxes.len() as u32).filter(|&i| !boxes[i as usize].is_empty()).collect();
-        tree.fill(0, all, boxes, max_per_leaf.max(1), 0);
+        let margin = CELL_MARGIN * 2.0 * half;
+        tree.fill(0, tree.root, all, boxes, max_per_leaf.max(1), margin, 0);
         tree
     }
 
-    fn fill(&mut self, node: usize, items: Vec<u32>, boxes: &[Aabb<f64>], max: usize, depth: u32) {
+    #[allow(clippy::too_many_arguments)]
+    fn fill(
+        &mut self,
+        node: usize,
+        cube: Aabb<f64>,
+        items: Vec<u32>,
+        boxes: &[Aabb<f64>],
+        max: usize,
+        margin: f64,
+        depth: u32,
+    ) {
+        let mut content = Aabb::EMPTY;
+        for &i in &items {
+            content.grow(&boxes[i as usize]);
+        }
+        self.content[node] = Aabb {
+            min: std::array::from_fn(|k| (content.min[k] - margin).max(cube.min[k] - margin)),
+            max: std::array::from_fn(|k| (content.max[k] + margin).min(cube.max[k] + margin)),
+        };
         let make_leaf = |tree: &mut Octree, items: Vec<u32>| {
             tree.nodes[node].start = tree.items.len() as u32;
             tree.nodes[node].len = items.len() as u32;
@@ -70,15 +196,16 @@ impl Octree {
         if items.len() <= max || depth >= MAX_DEPTH {
             return make_leaf(self, items);
         }
-        let b = self.nodes[node].bounds;
-        let mid: [f64; 3] = std::array::from_fn(|k| 0.5 * (b.min[k] + b.max[k]));
+        let mid = self.nodes[node].mid;
         let children: Vec<(Aabb<f64>, Vec<u32>)> = (0..8)
             .map(|c| {
-                let pick =
-                    |k: usize, bit: usize| if c & bit == 0 { (b.min[k], mid[k]) } else { (mid[k], b.max[k]) };
+                let pick = |k: usize, bit: usize| {
+                    if c & bit == 0 { (cube.min[k], mid[k]) } else { (mid[k], cube.max[k]) }
+                };
                 let (x, y, z) = (pick(0, 1), pick(1, 2), pick(2, 4));
                 let cb = Aabb { min: [x.0, y.0, z.0], max: [x.1, y.1, z.1] };
-                let inside = items.iter().copied().filter(|&i| overlaps(&cb, &boxes[i as usize])).collect();
+                let inside =
+                    items.iter().copied().filter(|&i| overlaps(&cb, &boxes[i as usize], margin)).collect();
                 (cb, inside)
             })
             .collect();
@@ -88,11 +215,15 @@ impl Octree {
         }
         let first = self.nodes.len();
         self.nodes[node].first_child = first as u32;
+        self.nodes[node].occupied =
+            children.iter().enumerate().fold(0, |m, (c, (_, inside))| m | ((!inside.is_empty() as u8) << c));
         for (cb, _) in &children {
-            self.nodes.push(OctNode { bounds: *cb, first_child: 0, start: 0, len: 0 });
+            let centre = std::array::from_fn(|k| 0.5 * (cb.min[k] + cb.max[k]));
+            self.nodes.push(OctNode { mid: centre, first_child: 0, start: 0, len: 0, occupied: 0 });
+            self.content.push(Aabb::EMPTY);
         }
-        for (c, (_, inside)) in children.into_iter().enumerate() {
-            self.fill(first + c, inside, boxes, max, depth + 1);
+        for (c, (cb, inside)) in children.into_iter().enumerate() {
+            self.fill(first + c, cb, inside, boxes, max, margin, depth + 1);
         }
     }
 
@@ -105,67 +236,109 @@ impl Octree {
         self.nodes.is_empty()
     }
 
-    /// Visits the objects of the leaves the ray enters in `(t_min, t_max)`,
-    /// nearer leaves first; `visit(object, &mut t_max)` may shrink `t_max`
-    /// and returns `true` to stop.
+    /// Visits, once each, the objects of the leaves the ray crosses in
+    /// `(t_min, t_max)`, nearer leaves first; `visit(object, &mut t_max)`
+    /// may shrink `t_max` and returns `true` to stop. `mailbox` is the
+    /// calling thread's (any one will do; it is only reused to save
+    /// allocating per ray).
     pub fn traverse(
         &self,
         ray: &BoxRay<f64>,
         t_min: f64,
         t_max: f64,
+        mailbox: &mut Mailbox,
         mut visit: impl FnMut(u32, &mut f64) -> bool,
     ) {
         if self.nodes.is_empty() {
             return;
         }
+        mailbox.begin(self.objects);
         let mut t_max = t_max;
-        if self.hit(0, ray, t_min, t_max).is_some() {
-            self.visit_node(0, ray, t_min, &mut t_max, &mut visit);
+        let inv: [f64; 3] = ray.inv_d.map(|v| if v.is_finite() { v } else { HUGE_INVERSE.copysign(v) });
+        let o = ray.o;
+        // In the mirrored frame every direction component is non-negative,
+        // so a node's "near" child along an axis is the low one; `flip`
+        // maps mirrored child indices back.
+        let flip = (0..3).fold(0usize, |f, k| f | (((inv[k] < 0.0) as usize) << k));
+        let (mut enter, mut exit) = (f64::NEG_INFINITY, f64::INFINITY);
+        for (k, &inv) in inv.iter().enumerate() {
+            let (a, b) = ((self.root.min[k] - o[k]) * inv, (self.root.max[k] - o[k]) * inv);
+            enter = larger(enter, smaller(a, b));
+            exit = smaller(exit, larger(a, b));
         }
-    }
-
-    fn hit(&self, node: usize, ray: &BoxRay<f64>, t_min: f64, t_max: f64) -> Option<f64> {
-        let b = &self.nodes[node].bounds;
-        Node { bounds: [b.min, b.max], offset: 0, count: 1, axis: 0 }.hit(ray, t_min, t_max)
-    }
-
-    fn visit_node(
-        &self,
-        node: usize,
-        ray: &BoxRay<f64>,
-        t_min: f64,
-        t_max: &mut f64,
-        visit: &mut impl FnMut(u32, &mut f64) -> bool,
-    ) -> bool {
-        let n = &self.nodes[node];
-        if n.first_child == 0 {
-            let items = &self.items[n.start as usize..(n.start + n.len) as usize];
-            return items.iter().any(|&i| visit(i, t_max));
-        }
-        let mut order = [(0.0f64, 0usize); 8];
-        let mut count = 0;
-        for c in 0..8 {
-            let child = n.first_child as usize + c;
-            if let Some(near) = self.hit(child, ray, t_min, *t_max) {
-                // Insertion sort by entry distance.
-                let mut k = count;
-                while k > 0 && order[k - 1].0 > near {
-                    order[k] = order[k - 1];
-                    k -= 1;
-                }
-                order[k] = (near, child);
-                count += 1;
-            }
-        }
-        for &(near, child) in &order[..count] {
-            if near > *t_max {
+        let mut stack = [Pending { node: 0, enter, exit }; STACK_SIZE];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let Pending { node, enter, exit } = stack[top];
+            if enter > t_max {
+                // Everything still on the stack starts later still.
                 break;
             }
-            if self.visit_node(child, ray, t_min, t_max, visit) {
-                return true;
+            if exit < t_min || enter > exit {
+                continue;
+            }
+            let n = &self.nodes[node as usize];
+            // Where the ray crosses the cell only through its empty part
+            // (outside the box around its objects), the subtree or the
+            // leaf's object tests are skipped.
+            let b = &self.content[node as usize];
+            let (mut near, mut far) = (larger(enter, t_min), smaller(exit, t_max));
+            for k in 0..3 {
+                let (a, c) = ((b.min[k] - o[k]) * inv[k], (b.max[k] - o[k]) * inv[k]);
+                near = larger(near, smaller(a, c));
+                far = smaller(far, larger(a, c));
+            }
+            if near > far {
+                continue;
+            }
+            if n.is_leaf() {
+                for &i in &self.items[n.start as usize..(n.start + n.len) as usize] {
+                    if mailbox.first_visit(i) && visit(i, &mut t_max) {
+                        return;
+                    }
+                }
+                continue;
+            }
+            // The mid-plane crossings. The first child crossed lies beyond
+            // every mid-plane crossed before the node is entered; the ray
+            // then moves to the next child at each crossing inside
+            // `[enter, exit)`, in time order.
+            let tm: [f64; 3] = std::array::from_fn(|k| (n.mid[k] - o[k]) * inv[k]);
+            let mut child = (0..3).fold(0usize, |c, k| c | (((tm[k] < enter) as usize) << k));
+            let mut axes = [0usize, 1, 2];
+            if tm[axes[0]] > tm[axes[1]] {
+                axes.swap(0, 1);
+            }
+            if tm[axes[1]] > tm[axes[2]] {
+                axes.swap(1, 2);
+            }
+            if tm[axes[0]] > tm[axes[1]] {
+                axes.swap(0, 1);
+            }
+            let mut crossed = [(0usize, 0.0f64, 0.0f64); 4];
+            let mut count = 0;
+            let mut from = enter;
+            for &k in &axes {
+                if tm[k] >= enter && tm[k] < exit {
+                    crossed[count] = (child, from, tm[k]);
+                    count += 1;
+                    child |= 1 << k;
+                    from = tm[k];
+                }
+            }
+            crossed[count] = (child, from, exit);
+            count += 1;
+            // Pushed far to near, so the nearest is visited first; empty
+            // children are not pushed at all.
+            for &(c, enter, exit) in crossed[..count].iter().rev() {
+                let real = c ^ flip;
+                if n.occupied >> real & 1 == 1 {
+                    stack[top] = Pending { node: n.first_child + real as u32, enter, exit };
+                    top += 1;
+                }
             }
         }
-        false
     }
 }
 
@@ -185,10 +358,10 @@ mod tests {
         assert!(tree.len() > 8);
         // The boxes do not overlap, so no leaf above the depth limit holds
         // more than four.
-        assert!(tree.nodes.iter().all(|n| n.first_child != 0 || n.len <= 4));
+        assert!(tree.nodes.iter().all(|n| !n.is_leaf() || n.len <= 4));
         let ray = BoxRay::new([-1.0, 3.05, 2.05], [1.0, 0.0, 0.0]);
         let mut seen = Vec::new();
-        tree.traverse(&ray, 0.0, f64::INFINITY, |i, _| {
+        tree.traverse(&ray, 0.0, f64::INFINITY, &mut Mailbox::default(), |i, _| {
             seen.push(i);
             false
         });
@@ -199,5 +372,190 @@ mod tests {
         let crossed: Vec<u32> = (0..10).map(|x| 200 + 30 + x).collect();
         assert!(crossed.iter().all(|c| seen.contains(c)), "{seen:?}");
         assert!(seen.len() < 40, "{} boxes visited", seen.len());
+    }
+    /// SplitMix64: a fixed, reproducible stream for the random cases.
+    struct Stream(u64);
+
+    impl Stream {
+        fn next(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        }
+
+        fn unit(&mut self) -> f64 {
+            (self.next() >> 11) as f64 / (1u64 << 53) as f64
+        }
+
+        fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.unit()
+        }
+    }
+
+    /// Random boxes: many small ones, some large and some long and thin
+    /// (which straddle many cells).
+    fn random_boxes(stream: &mut Stream, count: usize) -> Vec<Aabb<f64>> {
+        (0..count)
+            .map(|i| {
+                let size: [f64; 3] = match i % 10 {
+                    0 => [stream.range(2.0, 6.0); 3],
+                    1 => [stream.range(4.0, 9.0), 0.05, 0.05],
+                    _ => std::array::from_fn(|_| stream.range(0.05, 0.6)),
+                };
+                let min: [f64; 3] = std::array::from_fn(|k| stream.range(-5.0, 5.0 - size[k]));
+                Aabb { min, max: std::array::from_fn(|k| min[k] + size[k]) }
+            })
+            .collect()
+    }
+
+    /// The exact part of the line `o + t d` inside `b`, as a time interval,
+    /// with zero direction components handled by position alone.
+    fn line_in_box(o: [f64; 3], d: [f64; 3], b: &Aabb<f64>) -> Option<(f64, f64)> {
+        let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
+        for k in 0..3 {
+            if d[k] == 0.0 {
+                if o[k] < b.min[k] || o[k] > b.max[k] {
+                    return None;
+                }
+            } else {
+                let (a, c) = ((b.min[k] - o[k]) / d[k], (b.max[k] - o[k]) / d[k]);
+                t0 = t0.max(a.min(c));
+                t1 = t1.min(a.max(c));
+            }
+        }
+        (t0 <= t1).then_some((t0, t1))
+    }
+
+    /// A box as a solid object: the first crossing of its surface in
+    /// `(t_min, t_max)`.
+    fn first_crossing(o: [f64; 3], d: [f64; 3], b: &Aabb<f64>, t_min: f64, t_max: f64) -> Option<f64> {
+        let (t0, t1) = line_in_box(o, d, b)?;
+        [t0, t1].into_iter().find(|&t| t > t_min && t < t_max)
+    }
+
+    /// Random rays: origins outside and inside the root, some exactly on
+    /// one of the tree's mid-planes; directions with zero (and negative
+    /// zero) components among them.
+    fn random_rays(stream: &mut Stream, tree: &Octree, count: usize) -> Vec<([f64; 3], [f64; 3])> {
+        (0..count)
+            .map(|i| {
+                let spread = if i % 2 == 0 { 5.0 } else { 9.0 };
+                let mut o: [f64; 3] = std::array::from_fn(|_| stream.range(-spread, spread));
+                if i % 3 == 0 {
+                    let node = &tree.nodes[stream.next() as usize % tree.nodes.len()];
+                    let k = stream.next() as usize % 3;
+                    o[k] = node.mid[k];
+                }
+                let mut d: [f64; 3] = std::array::from_fn(|_| stream.range(-1.0, 1.0));
+                match i % 7 {
+                    0 => d[i % 3] = 0.0,
+                    1 => d[i % 3] = -0.0,
+                    2 => {
+                        d[i % 3] = 0.0;
+                        d[(i + 1) % 3] = -0.0;
+                    }
+                    _ => {}
+                }
+                if d == [0.0; 3] {
+                    d[2] = 1.0;
+                }
+                (o, d)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn closest_hit_equals_brute_force_on_random_rays() {
+        let mut stream = Stream(7);
+        let mut mailbox = Mailbox::default();
+        for (boxes, max_per_leaf) in [(60, 1), (400, 4), (400, 8), (1500, 3)] {
+            let boxes = random_boxes(&mut stream, boxes);
+            let tree = Octree::build(&boxes, max_per_leaf);
+            for (o, d) in random_rays(&mut stream, &tree, 3000) {
+                let ray = BoxRay::new(o, d);
+                let t_min = if stream.unit() < 0.5 { 0.0 } else { stream.range(-2.0, 4.0) };
+                let brute = boxes
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, b)| Some((first_crossing(o, d, b, t_min, f64::INFINITY)?, i as u32)))
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                let mut found: Option<(f64, u32)> = None;
+                tree.traverse(&ray, t_min, f64::INFINITY, &mut mailbox, |i, t_max| {
+                    if let Some(t) = first_crossing(o, d, &boxes[i as usize], t_min, *t_max) {
+                        *t_max = t;
+                        found = Some((t, i));
+                    }
+                    false
+                });
+                assert_eq!(found.map(|f| f.0), brute.map(|b| b.0), "ray {o:?} + t {d:?}, t_min {t_min}");
+            }
+        }
+    }
+
+    #[test]
+    fn any_hit_visits_every_crossed_object_once() {
+        let mut stream = Stream(11);
+        let mut mailbox = Mailbox::default();
+        for (boxes, max_per_leaf) in [(300, 2), (1000, 8)] {
+            let boxes = random_boxes(&mut stream, boxes);
+            let tree = Octree::build(&boxes, max_per_leaf);
+            for (o, d) in random_rays(&mut stream, &tree, 3000) {
+                let ray = BoxRay::new(o, d);
+                let t_max = if stream.unit() < 0.3 { f64::INFINITY } else { stream.range(0.5, 20.0) };
+                let mut visits = Vec::new();
+                tree.traverse(&ray, 0.0, t_max, &mut mailbox, |i, _| {
+                    visits.push(i);
+                    false
+                });
+                let mut distinct = visits.clone();
+                distinct.sort_unstable();
+                distinct.dedup();
+                assert_eq!(distinct.len(), visits.len(), "an object visited twice: {visits:?}");
+                // Every box the open segment (0, t_max) passes through.
+                for (i, b) in boxes.iter().enumerate() {
+                    if let Some((t0, t1)) = line_in_box(o, d, b)
+                        && t1 > 0.0
+                        && t0 < t_max
+                    {
+                        assert!(
+                            distinct.binary_search(&(i as u32)).is_ok(),
+                            "box {i} ({t0}..{t1}) not visited by ray {o:?} + t {d:?} up to {t_max}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_depth_limit_holds_where_leaves_cannot_be_split() {
+        // Twenty copies of one point (away from every mid-plane): every
+        // split keeps them together, so only the depth limit ends the
+        // splitting.
+        let point = [0.123456, 0.0371, 0.2987];
+        let mut boxes = vec![Aabb { min: point, max: point }; 20];
+        boxes.push(Aabb { min: [-4.0; 3], max: [-3.9; 3] });
+        boxes.push(Aabb { min: [4.0; 3], max: [4.1; 3] });
+        let tree = Octree::build(&boxes, 2);
+        fn depth(tree: &Octree, node: usize) -> u32 {
+            let n = &tree.nodes[node];
+            if n.is_leaf() {
+                0
+            } else {
+                1 + (0..8).map(|c| depth(tree, n.first_child as usize + c)).max().unwrap()
+            }
+        }
+        assert_eq!(depth(&tree, 0), MAX_DEPTH);
+        let full = tree.nodes.iter().filter(|n| n.is_leaf() && n.len == 20).count();
+        assert_eq!(full, 1);
+        let ray = BoxRay::new([point[0], point[1], -10.0], [0.0, 0.0, 1.0]);
+        let mut visits = Vec::new();
+        tree.traverse(&ray, 0.0, f64::INFINITY, &mut Mailbox::default(), |i, _| {
+            visits.push(i);
+            false
+        });
+        assert_eq!(visits, (0..20).collect::<Vec<u32>>());
     }
 }

@@ -321,7 +321,7 @@ impl World {
         };
         // The render plan's octree skip: the scene's octree over no more
         // objects than one leaf holds would be a single leaf, i.e. the plain
-        // list plus a box test and (for shadow rays) a seen-list per ray.
+        // list plus a box test and a mailbox stamp per ray.
         // An explicit `Accel::Octree` (or --no-skip) still builds it.
         let small = accel == super::Accel::Scene && boxes.len() <= max_per_leaf;
         let (bvh, accel) = if use_octree && small {

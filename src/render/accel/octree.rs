@@ -1,9 +1,10 @@
 //! The octree of the format's effects block: objects go by their bounding
 //! boxes into an octree of cubes, split in eight while a node holds more
-//! than "max objects per leaf" (and within a depth limit, and only while a
-//! split separates something); an object overlapping several leaves is
-//! listed in each. Unbounded objects are not in it (the world tests them
-//! separately).
+//! than "max objects per leaf" (within a depth limit, and only while a split
+//! separates the objects, see [`Octree::build`]); an object overlapping
+//! several leaves is listed in each. Each node keeps the box around its
+//! objects within its cell. Unbounded objects are not in it (the world
+//! tests them separately).
 //!
 //! Traversal is the parametric algorithm of Revelles, Ureña and Lastra
 //! (2000, "An efficient parametric algorithm for octree traversal"): the
@@ -143,7 +144,9 @@ fn smaller(a: f64, b: f64) -> f64 {
 
 impl Octree {
     /// Builds over `boxes` with at most `max_per_leaf` objects per leaf
-    /// (where the depth limit and overlaps allow).
+    /// where the depth limit allows and the objects do not straddle the
+    /// octants: a node stays a leaf when splitting it would leave each
+    /// octant, on average, with 7/8 or more of its objects.
     pub fn build(boxes: &[Aabb<f64>], max_per_leaf: usize) -> Octree {
         let mut tree = Octree { objects: boxes.len(), ..Octree::default() };
         if boxes.is_empty() {
@@ -209,8 +212,12 @@ impl Octree {
                 (cb, inside)
             })
             .collect();
-        // No progress (every object straddles every octant): stop here.
-        if children.iter().all(|(_, inside)| inside.len() == items.len()) {
+        // A split that leaves each octant, on average, with 7/8 or more of
+        // the node's objects (most of them straddle every octant) hardly
+        // shortens any ray's list, and repeated down to the depth limit it
+        // multiplies the nodes by up to eight per level: stop here.
+        let listed: usize = children.iter().map(|(_, inside)| inside.len()).sum();
+        if listed >= 7 * items.len() {
             return make_leaf(self, items);
         }
         let first = self.nodes.len();
@@ -557,5 +564,30 @@ mod tests {
             false
         });
         assert_eq!(visits, (0..20).collect::<Vec<u32>>());
+    }
+
+    #[test]
+    fn objects_straddling_every_octant_are_not_split_further() {
+        // Fifty boxes around the centre, each in all eight octants, and two
+        // small ones in far corners: a split would leave each octant with
+        // nearly all fifty, so the root stays a leaf.
+        let mut stream = Stream(3);
+        let mut boxes: Vec<Aabb<f64>> = (0..50)
+            .map(|_| {
+                let r = stream.range(0.5, 1.5);
+                Aabb { min: [-r; 3], max: [r; 3] }
+            })
+            .collect();
+        boxes.push(Aabb { min: [-4.0; 3], max: [-3.9; 3] });
+        boxes.push(Aabb { min: [3.9; 3], max: [4.0; 3] });
+        let tree = Octree::build(&boxes, 8);
+        assert_eq!(tree.len(), 1);
+        let ray = BoxRay::new([-10.0, 0.1, 0.2], [1.0, 0.0, 0.0]);
+        let mut visits = 0;
+        tree.traverse(&ray, 0.0, f64::INFINITY, &mut Mailbox::default(), |_, _| {
+            visits += 1;
+            false
+        });
+        assert_eq!(visits, 52);
     }
 }

@@ -412,6 +412,7 @@ impl World {
         best
     }
 
+    #[inline(always)]
     fn hit_object(
         &self,
         object: u32,
@@ -501,6 +502,7 @@ impl World {
 
     /// Multiplies `s` by the transmission of every crossing of one object;
     /// `true` once `s` is 0.
+    #[inline(always)]
     fn attenuate(&self, object: u32, ray: &Ray, t_max: f64, scratch: &mut Scratch, s: &mut f64) -> bool {
         match self.objects[object as usize] {
             Top::Leaf(l) => {

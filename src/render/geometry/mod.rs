@@ -104,7 +104,7 @@ impl Geom {
     }
 
     /// The nearest crossing in `(t_min, t_max)` and its part (`sub`).
-    #[inline]
+    #[inline(always)]
     pub fn first(&self, meshes: &[Mesh], o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, u32)> {
         let ok = |t: f64| t > t_min && t < t_max;
         match self {
@@ -142,6 +142,7 @@ impl Geom {
 
     /// Calls `f(t, sub)` for crossings in `(t_min, t_max)` until it returns
     /// `true` (which this then returns).
+    #[inline(always)]
     pub fn for_each_hit(
         &self,
         meshes: &[Mesh],

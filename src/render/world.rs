@@ -33,6 +33,9 @@ pub struct Leaf {
     pub geom: Geom,
     pub xf: Option<Transform>,
     pub material: u32,
+    /// The material's [`Material::shadow_transmission`], kept here so a
+    /// shadow ray's test of the leaf reads one record.
+    pub shadow_kt: f64,
     /// World bounds; `None` when unbounded.
     pub bounds: Option<Aabb<f64>>,
 }
@@ -62,6 +65,12 @@ pub struct World {
     /// BVH over `bounded` (its `order` indexes that list); empty unless
     /// `accel` is [`SceneAccel::Bvh`].
     pub bvh: Bvh<f64>,
+    /// The objects of the BVH's leaves, in its `order` (what a leaf's range
+    /// indexes), resolved once so a ray does not go through `order`,
+    /// `bounded` and `objects` for every object it tests.
+    pub bvh_tops: Vec<Top>,
+    /// The objects of `unbounded`, resolved the same way.
+    pub unbounded_tops: Vec<Top>,
     pub accel: SceneAccel,
     /// Top-level objects with finite bounds, as indices into `objects`.
     pub bounded: Vec<u32>,
@@ -205,8 +214,16 @@ impl<'s> Builder<'s> {
             Shape::Csg(_) => unreachable!("CSG nodes are flattened by the caller"),
         };
         let texture = self.texture(object)?;
-        self.materials.push(Material::from_scene(&object.material, &object.attributes, texture));
-        self.leaves.push(Leaf { geom, xf, material: self.materials.len() as u32 - 1, bounds: None });
+        let material = Material::from_scene(&object.material, &object.attributes, texture);
+        let shadow_kt = material.shadow_transmission();
+        self.materials.push(material);
+        self.leaves.push(Leaf {
+            geom,
+            xf,
+            material: self.materials.len() as u32 - 1,
+            shadow_kt,
+            bounds: None,
+        });
         Ok(self.leaves.len() as u32 - 1)
     }
 }
@@ -333,7 +350,11 @@ impl World {
         } else {
             (Bvh::build(&boxes), SceneAccel::Bvh)
         };
+        let bvh_tops = bvh.order.iter().map(|&i| objects[bounded[i as usize] as usize]).collect();
+        let unbounded_tops = unbounded.iter().map(|&o| objects[o as usize]).collect();
         Ok(World {
+            bvh_tops,
+            unbounded_tops,
             leaves,
             meshes,
             csgs,
@@ -376,17 +397,18 @@ impl World {
         let mut best: Option<Hit> = None;
         let mut t_max = t_max;
         let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
-        let mut visit = |object: u32, t_max: &mut f64| {
-            if let Some(h) = self.hit_object(object, ray, t_min, *t_max, scratch) {
+        let mut visit_top = |top: Top, t_max: &mut f64| {
+            if let Some(h) = self.hit_top(top, ray, t_min, *t_max, scratch) {
                 *t_max = h.t;
                 best = Some(h);
             }
             false
         };
+        let mut visit = |object: u32, t_max: &mut f64| visit_top(self.objects[object as usize], t_max);
         match &self.accel {
             SceneAccel::Bvh => self.bvh.traverse(&br, t_min, t_max, |first, end, t_max| {
-                for k in first..end {
-                    visit(self.bounded[self.bvh.order[k] as usize], t_max);
+                for &top in &self.bvh_tops[first..end] {
+                    visit_top(top, t_max);
                 }
                 false
             }),
@@ -403,8 +425,8 @@ impl World {
         if let Some(h) = best {
             t_max = h.t;
         }
-        for &object in &self.unbounded {
-            if let Some(h) = self.hit_object(object, ray, t_min, t_max, scratch) {
+        for &top in &self.unbounded_tops {
+            if let Some(h) = self.hit_top(top, ray, t_min, t_max, scratch) {
                 t_max = h.t;
                 best = Some(h);
             }
@@ -413,15 +435,8 @@ impl World {
     }
 
     #[inline(always)]
-    fn hit_object(
-        &self,
-        object: u32,
-        ray: &Ray,
-        t_min: f64,
-        t_max: f64,
-        scratch: &mut Scratch,
-    ) -> Option<Hit> {
-        match self.objects[object as usize] {
+    fn hit_top(&self, top: Top, ray: &Ray, t_min: f64, t_max: f64, scratch: &mut Scratch) -> Option<Hit> {
+        match top {
             Top::Leaf(l) => {
                 let leaf = &self.leaves[l as usize];
                 let (o, d) = Self::local(leaf, ray);
@@ -461,9 +476,8 @@ impl World {
         let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
         match &self.accel {
             SceneAccel::Bvh => self.bvh.traverse(&br, 0.0, t_max, |first, end, _| {
-                for k in first..end {
-                    let object = self.bounded[self.bvh.order[k] as usize];
-                    if self.attenuate(object, ray, t_max, scratch, &mut s) {
+                for &top in &self.bvh_tops[first..end] {
+                    if self.attenuate_top(top, ray, t_max, scratch, &mut s) {
                         return true;
                     }
                 }
@@ -491,8 +505,8 @@ impl World {
             }
         }
         if s > 0.0 {
-            for &object in &self.unbounded {
-                if self.attenuate(object, ray, t_max, scratch, &mut s) {
+            for &top in &self.unbounded_tops {
+                if self.attenuate_top(top, ray, t_max, scratch, &mut s) {
                     break;
                 }
             }
@@ -504,10 +518,15 @@ impl World {
     /// `true` once `s` is 0.
     #[inline(always)]
     fn attenuate(&self, object: u32, ray: &Ray, t_max: f64, scratch: &mut Scratch, s: &mut f64) -> bool {
-        match self.objects[object as usize] {
+        self.attenuate_top(self.objects[object as usize], ray, t_max, scratch, s)
+    }
+
+    #[inline(always)]
+    fn attenuate_top(&self, top: Top, ray: &Ray, t_max: f64, scratch: &mut Scratch, s: &mut f64) -> bool {
+        match top {
             Top::Leaf(l) => {
                 let leaf = &self.leaves[l as usize];
-                let kt = self.materials[leaf.material as usize].shadow_transmission();
+                let kt = leaf.shadow_kt;
                 let (o, d) = Self::local(leaf, ray);
                 leaf.geom.for_each_hit(&self.meshes, o, d, 0.0, t_max, &mut |_, _| {
                     *s *= kt;
@@ -524,8 +543,7 @@ impl World {
                     };
                     for &(t, leaf) in ends {
                         if t > 0.0 && t < t_max && leaf != NO_LEAF {
-                            let m = self.leaves[leaf as usize].material;
-                            *s *= self.materials[m as usize].shadow_transmission();
+                            *s *= self.leaves[leaf as usize].shadow_kt;
                             if *s == 0.0 {
                                 return true;
                             }

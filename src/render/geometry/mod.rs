@@ -86,6 +86,7 @@ impl Geom {
     /// Whether the primitive encloses a volume (refraction bends only at
     /// surfaces of solids; a sheet without interior lets rays through
     /// straight).
+    #[inline]
     pub fn has_interior(&self) -> bool {
         !matches!(self, Geom::Rect { .. } | Geom::Triangle { .. })
     }
@@ -263,6 +264,7 @@ impl Geom {
     }
 
     /// The outward normal at a surface point (not normalised).
+    #[inline]
     pub fn normal(&self, meshes: &[Mesh], p: DVec3, sub: u32) -> DVec3 {
         match self {
             Geom::Sphere { c, .. } => p - *c,
@@ -278,6 +280,7 @@ impl Geom {
     /// Moves a point computed as `o + t d` onto the surface where the
     /// primitive allows it exactly (sphere, cuboid, planes, triangles), so
     /// the error left is that of `f64` rounding, not that of `t`.
+    #[inline]
     pub fn refine(&self, meshes: &[Mesh], p: DVec3, sub: u32) -> DVec3 {
         match self {
             Geom::Sphere { c, r } => sphere::refine(*c, *r, p),
@@ -293,6 +296,7 @@ impl Geom {
     /// The natural texture coordinates (u, v) of a surface point in object
     /// space (`docs/format.md` section 5.1), before taking fractional parts.
     /// `scale` is the `texture_scale` of planar mappings.
+    #[inline]
     pub fn uv(&self, meshes: &[Mesh], p: DVec3, sub: u32, scale: f64) -> (f64, f64) {
         match self {
             Geom::Sphere { c, r } => {
@@ -329,6 +333,7 @@ impl Geom {
     }
 
     /// The relative self-intersection offset for this primitive.
+    #[inline]
     pub fn eps(&self) -> f64 {
         if matches!(self, Geom::Mesh(_)) { EPS_F32 } else { EPS_F64 }
     }

@@ -7,8 +7,8 @@
 //! - CSG objects become post-order [`CsgTree`]s over leaves.
 //! - Polyhedra become [`Mesh`]es with their own BVH.
 //! - Bounded top-level objects go into one scene BVH (`f64`); unbounded ones
-//!   (planes, quadrics, CSG whose result is unbounded) into a flat list
-//!   tested for every ray.
+//!   (planes, quadrics other than ellipsoids, CSG whose result is
+//!   unbounded) into a flat list tested for every ray.
 //!
 //! Nothing here allocates per ray: the CSG and mesh-crossing buffers are a
 //! per-thread [`CsgScratch`] passed in by the caller.

@@ -99,7 +99,8 @@ impl Geom {
             Geom::Cuboid { min, max } => from(*min, *max),
             Geom::Rect { x, z, y } => from(DVec3::new(x[0], *y, z[0]), DVec3::new(x[1], *y, z[1])),
             Geom::Triangle { v } => from(v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2])),
-            Geom::Plane { .. } | Geom::Quadric { .. } => None,
+            Geom::Quadric { q } => quadric::bounds(q).and_then(|(a, b)| from(a, b)),
+            Geom::Plane { .. } => None,
             Geom::Mesh(m) => Some(meshes[*m as usize].bounds),
         }
     }

@@ -65,6 +65,48 @@ pub fn gradient(q: &[f64; 10], p: DVec3) -> DVec3 {
     )
 }
 
+/// The box around the inside of a bounded quadric, as `(min, max)`: an
+/// ellipsoid, i.e. a positive definite quadratic part and a non-empty
+/// inside. `None` for every other quadric (cylinders, cones, paraboloids,
+/// hyperboloids, the outside of an ellipsoid, an empty inside), which stays
+/// in the list of unbounded objects tested by every ray. An ellipsoid left
+/// there costs every ray a quadric test (the showcase's egg: 8% of its
+/// instructions).
+///
+/// With `A` the symmetric matrix of the quadratic part and `g` the linear
+/// part, the centre is `c = -A⁻¹ g / 2` and the inside is
+/// `(x - c)ᵀ A (x - c) < k` with `k = -f(c)`; its half extent along axis `i`
+/// is `sqrt(k (A⁻¹)ᵢᵢ)`. The box is widened by a millionth of its size, far
+/// more than the rounding of these few operations.
+pub fn bounds(q: &[f64; 10]) -> Option<(DVec3, DVec3)> {
+    let [qa, qb, qc, qd, qe, qf, qg, qh, qi, _] = *q;
+    let a = glam::DMat3::from_cols(
+        DVec3::new(qa, 0.5 * qd, 0.5 * qe),
+        DVec3::new(0.5 * qd, qb, 0.5 * qf),
+        DVec3::new(0.5 * qe, 0.5 * qf, qc),
+    );
+    // Sylvester's criterion: every leading principal minor positive.
+    let minor2 = qa * qb - 0.25 * qd * qd;
+    let det = a.determinant();
+    if !(qa > 0.0 && minor2 > 0.0 && det > 0.0) {
+        return None;
+    }
+    let inv = a.inverse();
+    let c = -0.5 * (inv * DVec3::new(qg, qh, qi));
+    let k = -value(q, c);
+    if k.is_nan() || k <= 0.0 {
+        return None;
+    }
+    let half = DVec3::new(inv.x_axis.x, inv.y_axis.y, inv.z_axis.z) * k;
+    if !half.is_finite() || half.min_element() <= 0.0 {
+        return None;
+    }
+    let half = DVec3::new(half.x.sqrt(), half.y.sqrt(), half.z.sqrt());
+    let pad = DVec3::splat(1e-6 * (half.max_element() + c.abs().max_element()));
+    let (min, max) = (c - half - pad, c + half + pad);
+    (min.is_finite() && max.is_finite()).then_some((min, max))
+}
+
 /// Solves along the whole line. Roots come from
 /// `q = -(b + sign(b) sqrt(b² - 4ac)) / 2`, `t = q / a` and `t = c / q`, so
 /// neither loses digits to cancellation; `a == 0` (a ray parallel to a
@@ -114,6 +156,37 @@ mod tests {
 
     // x² + y² - 1: an infinite cylinder along z.
     const CYLINDER: [f64; 10] = [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0];
+
+    #[test]
+    fn only_ellipsoids_are_bounded_and_their_box_holds_the_inside() {
+        // (x - 1)²/4 + y² + (z + 2)²/9 < 1, written out, with an xy term
+        // that tilts it: every sampled inside point is in the box, and the
+        // box is tight (inside points come within 6% of each face, two grid steps).
+        let q = [0.25, 1.0, 1.0 / 9.0, 0.3, 0.0, 0.0, -0.5, 0.0, 4.0 / 9.0, 0.25 + 4.0 / 9.0 - 1.0];
+        let (min, max) = bounds(&q).unwrap();
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        let n = 60;
+        for i in 0..=n {
+            for j in 0..=n {
+                for k in 0..=n {
+                    let f = |v: usize, a: f64, b: f64| a + (b - a) * v as f64 / n as f64;
+                    let p = DVec3::new(f(i, -4.0, 6.0), f(j, -3.0, 3.0), f(k, -6.0, 2.0));
+                    if value(&q, p) < 0.0 {
+                        assert!(p.cmpge(min).all() && p.cmple(max).all(), "{p} outside {min} {max}");
+                        lo = lo.min(p);
+                        hi = hi.max(p);
+                    }
+                }
+            }
+        }
+        let size = max - min;
+        assert!(((lo - min) / size).max_element() < 0.06 && ((max - hi) / size).max_element() < 0.06);
+        // Cylinder, cone, the outside of a sphere, an empty inside: unbounded.
+        assert_eq!(bounds(&CYLINDER), None);
+        assert_eq!(bounds(&[1.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), None);
+        assert_eq!(bounds(&[-1.0, -1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]), None);
+        assert_eq!(bounds(&[1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]), None);
+    }
 
     #[test]
     fn cylinder_across_and_along() {

@@ -86,6 +86,7 @@ impl Geom {
     /// Whether the primitive encloses a volume (refraction bends only at
     /// surfaces of solids; a sheet without interior lets rays through
     /// straight).
+    #[inline]
     pub fn has_interior(&self) -> bool {
         !matches!(self, Geom::Rect { .. } | Geom::Triangle { .. })
     }
@@ -98,13 +99,14 @@ impl Geom {
             Geom::Cuboid { min, max } => from(*min, *max),
             Geom::Rect { x, z, y } => from(DVec3::new(x[0], *y, z[0]), DVec3::new(x[1], *y, z[1])),
             Geom::Triangle { v } => from(v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2])),
-            Geom::Plane { .. } | Geom::Quadric { .. } => None,
+            Geom::Quadric { q } => quadric::bounds(q).and_then(|(a, b)| from(a, b)),
+            Geom::Plane { .. } => None,
             Geom::Mesh(m) => Some(meshes[*m as usize].bounds),
         }
     }
 
     /// The nearest crossing in `(t_min, t_max)` and its part (`sub`).
-    #[inline]
+    #[inline(always)]
     pub fn first(&self, meshes: &[Mesh], o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, u32)> {
         let ok = |t: f64| t > t_min && t < t_max;
         match self {
@@ -142,6 +144,7 @@ impl Geom {
 
     /// Calls `f(t, sub)` for crossings in `(t_min, t_max)` until it returns
     /// `true` (which this then returns).
+    #[inline(always)]
     pub fn for_each_hit(
         &self,
         meshes: &[Mesh],
@@ -262,6 +265,7 @@ impl Geom {
     }
 
     /// The outward normal at a surface point (not normalised).
+    #[inline]
     pub fn normal(&self, meshes: &[Mesh], p: DVec3, sub: u32) -> DVec3 {
         match self {
             Geom::Sphere { c, .. } => p - *c,
@@ -277,6 +281,7 @@ impl Geom {
     /// Moves a point computed as `o + t d` onto the surface where the
     /// primitive allows it exactly (sphere, cuboid, planes, triangles), so
     /// the error left is that of `f64` rounding, not that of `t`.
+    #[inline]
     pub fn refine(&self, meshes: &[Mesh], p: DVec3, sub: u32) -> DVec3 {
         match self {
             Geom::Sphere { c, r } => sphere::refine(*c, *r, p),
@@ -292,6 +297,7 @@ impl Geom {
     /// The natural texture coordinates (u, v) of a surface point in object
     /// space (`docs/format.md` section 5.1), before taking fractional parts.
     /// `scale` is the `texture_scale` of planar mappings.
+    #[inline]
     pub fn uv(&self, meshes: &[Mesh], p: DVec3, sub: u32, scale: f64) -> (f64, f64) {
         match self {
             Geom::Sphere { c, r } => {
@@ -328,6 +334,7 @@ impl Geom {
     }
 
     /// The relative self-intersection offset for this primitive.
+    #[inline]
     pub fn eps(&self) -> f64 {
         if matches!(self, Geom::Mesh(_)) { EPS_F32 } else { EPS_F64 }
     }

@@ -36,9 +36,12 @@ const SECTION_END: &str = "<!-- error-bench:end -->";
 const SECTION_HEADING: &str = "## Run time against error";
 /// How each budget is set, for the generated section.
 const SETTINGS: &str = "\
-Budgets. *AA n x n*: ours `--aa-samples n --aa-threshold 0` (adaptive, refining every pixel whose corners \
-differ at all), POV-Ray `+AM1 +A0.0 +Rn` (method 1, threshold 0), jitter as the scene says; n = 1 is AA \
-off on both. *Lens samples*: ours `--lens-samples`, POV-Ray `blur_samples` (at least 2). *Shadow samples*: \
+Budgets. *AA n x n*: ours `--aa-samples n --aa-threshold t`, POV-Ray `+AM1 +At +Rn` (method 1), jitter as \
+the scene says; n = 1 is AA off on both. t = 0 refines every pixel whose samples differ at all; on the \
+Whitted scene and the showcase each n > 1 also runs at t = 0.03, 0.1 and 0.3 (POV-Ray's default) on both, \
+the same numbers for both (ours compares the largest channel difference of a pixel's corner samples in \
+linear units, POV-Ray the summed channel difference of neighbouring samples), and each renderer's curve is \
+the Pareto front of all its points. *Lens samples*: ours `--lens-samples`, POV-Ray `blur_samples` (at least 2). *Shadow samples*: \
 ours `--shadow-samples`, POV-Ray a circular `n x n` area light, n = ceil(sqrt(samples)) >= 2. *Gloss \
 samples*: ours `--gloss-samples`; POV-Ray has no glossy reflection, so the export is sharp and rendered once. \
 Effect scenes keep one pixel sample on both. Each renderer's reference is its own render at a far higher \
@@ -104,13 +107,29 @@ impl Renderer {
     }
 }
 
+/// One setting of a renderer's quality: the knob's sample count and, for
+/// pixel anti-aliasing, the contrast threshold below which a pixel is not
+/// refined (0 refines every pixel whose samples differ at all).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Budget {
+    n: u32,
+    threshold: f64,
+}
+
+impl std::fmt::Display for Budget {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.n)?;
+        if self.threshold > 0.0 { write!(f, ", threshold {}", self.threshold) } else { Ok(()) }
+    }
+}
+
 /// One renderer's sweep over a scene: the sample counts of the budgets and
 /// of the reference, which is rendered at `reference_scale` times the
 /// resolution and box-filtered down (POV-Ray's AA stops at 9 x 9, so its
 /// AA reference needs the extra pixels).
 #[derive(Clone, Debug)]
 struct Sweep {
-    budgets: Vec<u32>,
+    budgets: Vec<Budget>,
     reference: u32,
     reference_scale: u32,
 }
@@ -128,7 +147,28 @@ struct SceneSpec {
 }
 
 fn sweep(budgets: &[u32], reference: u32, reference_scale: u32) -> Sweep {
-    Sweep { budgets: budgets.to_vec(), reference, reference_scale }
+    let budgets = budgets.iter().map(|&n| Budget { n, threshold: 0.0 }).collect();
+    Sweep { budgets, reference, reference_scale }
+}
+
+impl Sweep {
+    fn reference_budget(&self) -> Budget {
+        Budget { n: self.reference, threshold: 0.0 }
+    }
+}
+
+/// Adds, for every anti-aliased budget (n > 1), the same sample count at
+/// each of `thresholds`: adaptive refinement is a quality setting of both
+/// renderers, and each curve's Pareto front then shows each at its best.
+fn with_thresholds(mut sweep: Sweep, thresholds: &[f64]) -> Sweep {
+    let adaptive: Vec<Budget> = sweep
+        .budgets
+        .iter()
+        .filter(|b| b.n > 1)
+        .flat_map(|b| thresholds.iter().map(move |&threshold| Budget { threshold, ..*b }))
+        .collect();
+    sweep.budgets.extend(adaptive);
+    sweep
 }
 
 fn full_suite() -> Vec<SceneSpec> {
@@ -136,6 +176,17 @@ fn full_suite() -> Vec<SceneSpec> {
     // (ours 32 x 32; POV-Ray 8 x 8 at 4 x 4 the pixels).
     let aa_ours = sweep(&[1, 2, 4, 8], 32, 1);
     let aa_pov = sweep(&[1, 2, 4, 8], 8, 4);
+    // The same thresholds for both, from fine to POV-Ray's default (0.3),
+    // on the two scenes whose only sampled dimension is the pixel.
+    let thresholds = [0.03, 0.1, 0.3];
+    let adaptive_scene = |name, source| SceneSpec {
+        name,
+        source,
+        knob: Knob::Antialias,
+        ours_args: &[],
+        ours: with_thresholds(aa_ours.clone(), &thresholds),
+        povray: Some(with_thresholds(aa_pov.clone(), &thresholds)),
+    };
     let effect = sweep(&[1, 4, 16, 64, 256], 4096, 1);
     // POV-Ray's focal blur takes at least 2 samples, its circular area
     // light at least 2 x 2.
@@ -150,8 +201,8 @@ fn full_suite() -> Vec<SceneSpec> {
         povray: Some(aa_pov.clone()),
     };
     vec![
-        aa_scene("whitted", Source::File("benches/scenes/whitted.scene")),
-        aa_scene("showcase", Source::File("fixtures/showcase.scene")),
+        adaptive_scene("whitted", Source::File("benches/scenes/whitted.scene")),
+        adaptive_scene("showcase", Source::File("fixtures/showcase.scene")),
         SceneSpec {
             name: "depth-of-field",
             source: Source::File("benches/scenes/depth-of-field.scene"),
@@ -194,8 +245,8 @@ fn smoke_suite() -> Vec<SceneSpec> {
         source: Source::File("benches/scenes/whitted.scene"),
         knob: Knob::Antialias,
         ours_args: &[],
-        ours: sweep(&[1, 3], 6, 1),
-        povray: Some(sweep(&[1, 3], 6, 1)),
+        ours: with_thresholds(sweep(&[1, 3], 6, 1), &[0.1]),
+        povray: Some(with_thresholds(sweep(&[1, 3], 6, 1), &[0.1])),
     }]
 }
 
@@ -214,7 +265,7 @@ struct Config {
 /// One timed render.
 #[derive(Clone, Debug)]
 struct Measured {
-    budget: u32,
+    budget: Budget,
     /// Nominal samples per pixel of the budget's knob.
     samples: u32,
     wall: f64,
@@ -344,6 +395,11 @@ fn smoke_checks(results: &[SceneResult]) -> Result<(), String> {
     {
         return Err(format!("log-log interpolation is off: {t} (want 2500), ratio {c:?} (want 0.25)"));
     }
+    // A setting slower and worse than another is not on the front.
+    let front = pareto_front(&[(2.0, 0.2), (1.0, 0.1), (3.0, 0.05), (4.0, 0.05)]);
+    if front != [(1.0, 0.1), (3.0, 0.05)] {
+        return Err(format!("Pareto front is off: {front:?}"));
+    }
     for result in results {
         for curve in std::iter::once(&result.ours).chain(&result.povray) {
             let (first, last) = (&curve.points[0], &curve.points[curve.points.len() - 1]);
@@ -386,7 +442,9 @@ fn run_scene(config: &Config, spec: SceneSpec) -> Result<SceneResult, String> {
                 None => {
                     let job = PovJob { scene: &scene, exe, scene_dir, dir: &dir };
                     let runs = (0..config.repeats)
-                        .map(|_| run_povray(config, &job, spec.knob, 1, 1, "single"))
+                        .map(|_| {
+                            run_povray(config, &job, spec.knob, Budget { n: 1, threshold: 0.0 }, 1, "single")
+                        })
                         .collect::<Result<Vec<_>, _>>()?;
                     let wall = median(runs.iter().map(|r| r.1).collect());
                     let trace = median(runs.iter().map(|r| r.2).collect());
@@ -495,14 +553,18 @@ fn median(mut values: Vec<f64>) -> f64 {
 
 // ---------------------------------------------------------------- ours
 
-fn ours_args(knob: Knob, n: u32) -> Vec<String> {
+fn ours_args(knob: Knob, budget: Budget) -> Vec<String> {
+    let Budget { n, threshold } = budget;
     let mut args = Vec::new();
     match knob {
         // Threshold 0 refines every pixel whose corners differ at all, as
         // POV-Ray's `+A0.0` does.
-        Knob::Antialias => {
-            args.extend(["--aa-samples".into(), n.to_string(), "--aa-threshold".into(), "0".into()])
-        }
+        Knob::Antialias => args.extend([
+            "--aa-samples".into(),
+            n.to_string(),
+            "--aa-threshold".into(),
+            threshold.to_string(),
+        ]),
         Knob::Lens => {
             args.extend(["--aa-samples".into(), "1".into(), "--lens-samples".into(), n.to_string()])
         }
@@ -533,7 +595,7 @@ fn render_ours(
     scene: &Path,
     out: &Path,
     knob: Knob,
-    n: u32,
+    budget: Budget,
     scale: u32,
     extra: &[&str],
 ) -> Result<(RgbImage, f64, f64), String> {
@@ -550,7 +612,7 @@ fn render_ours(
             &(config.height * scale).to_string(),
         ])
         .args(["--threads", &config.threads.to_string(), "--quiet", "--stats"])
-        .args(ours_args(knob, n))
+        .args(ours_args(knob, budget))
         .args(extra);
     let start = Instant::now();
     let output = run_checked(&mut command)?;
@@ -575,28 +637,44 @@ fn run_ours(config: &Config, spec: &SceneSpec, scene: &Path, dir: &Path) -> Resu
         scene,
         &reference_path,
         spec.knob,
-        sweep.reference,
+        sweep.reference_budget(),
         sweep.reference_scale,
         spec.ours_args,
     )?;
+    let points = measure_budgets(config, spec.knob, &sweep.budgets, &reference, |budget, k| {
+        let out = dir.join(format!("ours-{k}.exr"));
+        render_ours(config, scene, &out, spec.knob, budget, 1, spec.ours_args)
+    })?;
+    Ok(Curve { renderer: Renderer::Ours, points, reference_wall })
+}
+
+/// Renders every budget `config.repeats` times with `render(budget, index)`
+/// (the image, wall and trace seconds): median times, and the error of the
+/// first image against `reference`.
+fn measure_budgets(
+    config: &Config,
+    knob: Knob,
+    budgets: &[Budget],
+    reference: &RgbImage,
+    mut render: impl FnMut(Budget, usize) -> Result<(RgbImage, f64, f64), String>,
+) -> Result<Vec<Measured>, String> {
     let mut points = Vec::new();
-    for &n in &sweep.budgets {
-        let out = dir.join(format!("ours-{n}.exr"));
+    for (k, &budget) in budgets.iter().enumerate() {
         let mut runs = Vec::new();
         for _ in 0..config.repeats {
-            runs.push(render_ours(config, scene, &out, spec.knob, n, 1, spec.ours_args)?);
+            runs.push(render(budget, k)?);
         }
-        let (rmse, p99) = errors(&runs[0].0, &reference)?;
+        let (rmse, p99) = errors(&runs[0].0, reference)?;
         points.push(Measured {
-            budget: n,
-            samples: samples_per_pixel(spec.knob, n),
+            budget,
+            samples: samples_per_pixel(knob, budget.n),
             wall: median(runs.iter().map(|r| r.1).collect()),
             trace: median(runs.iter().map(|r| r.2).collect()),
             rmse,
             p99,
         });
     }
-    Ok(Curve { renderer: Renderer::Ours, points, reference_wall })
+    Ok(points)
 }
 
 // ---------------------------------------------------------------- POV-Ray
@@ -633,11 +711,11 @@ fn run_povray(
     config: &Config,
     job: &PovJob,
     knob: Knob,
-    n: u32,
+    budget: Budget,
     scale: u32,
     stem: &str,
 ) -> Result<(RgbImage, f64, f64), String> {
-    let scene = with_samples(job.scene, knob, n);
+    let scene = with_samples(job.scene, knob, budget.n);
     let (sdl, _warnings) = pov::write_string(&scene, &PovOptions::default()).map_err(|e| e.to_string())?;
     let input = job.dir.join(format!("{stem}.pov"));
     let output = job.dir.join(format!("{stem}.exr"));
@@ -652,6 +730,7 @@ fn run_povray(
         // (linear float) output, statistics on (they hold the trace time),
         // the same thread count as ours.
         .args(["+FE", "+GS", &format!("+WT{}", config.threads)])
+        .args((knob == Knob::Antialias && budget.n > 1).then(|| format!("+A{:.4}", budget.threshold)))
         .arg(format!("+L{}", scene_dir.display()))
         .current_dir(job.dir);
     let start = Instant::now();
@@ -680,24 +759,17 @@ fn run_povray_sweep(
     dir: &Path,
 ) -> Result<Curve, String> {
     let job = PovJob { scene, exe, scene_dir, dir };
-    let (reference, reference_wall, _) =
-        run_povray(config, &job, spec.knob, sweep.reference, sweep.reference_scale, "povray-reference")?;
-    let mut points = Vec::new();
-    for &n in &sweep.budgets {
-        let mut runs = Vec::new();
-        for _ in 0..config.repeats {
-            runs.push(run_povray(config, &job, spec.knob, n, 1, &format!("povray-{n}"))?);
-        }
-        let (rmse, p99) = errors(&runs[0].0, &reference)?;
-        points.push(Measured {
-            budget: n,
-            samples: samples_per_pixel(spec.knob, n),
-            wall: median(runs.iter().map(|r| r.1).collect()),
-            trace: median(runs.iter().map(|r| r.2).collect()),
-            rmse,
-            p99,
-        });
-    }
+    let (reference, reference_wall, _) = run_povray(
+        config,
+        &job,
+        spec.knob,
+        sweep.reference_budget(),
+        sweep.reference_scale,
+        "povray-reference",
+    )?;
+    let points = measure_budgets(config, spec.knob, &sweep.budgets, &reference, |budget, k| {
+        run_povray(config, &job, spec.knob, budget, 1, &format!("povray-{k}"))
+    })?;
     Ok(Curve { renderer: Renderer::PovRay, points, reference_wall })
 }
 
@@ -755,11 +827,9 @@ fn errors(image: &RgbImage, reference: &RgbImage) -> Result<(f64, f64), String> 
 
 // ---------------------------------------------------------------- comparison
 
-/// The least time at which a curve reaches `error` or less: the curve's
-/// Pareto front (points sorted by time, each kept only if it beats every
-/// faster one), interpolated linearly in log-log. `None` below the lowest
-/// error it reached.
-fn time_to_reach(points: &[(f64, f64)], error: f64) -> Option<f64> {
+/// The (time, error) points no other point beats on both: sorted by time,
+/// each with a lower error than every faster one.
+fn pareto_front(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     let mut sorted: Vec<(f64, f64)> = points.iter().copied().filter(|p| p.0 > 0.0 && p.1 > 0.0).collect();
     sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut front: Vec<(f64, f64)> = Vec::new();
@@ -768,6 +838,15 @@ fn time_to_reach(points: &[(f64, f64)], error: f64) -> Option<f64> {
             front.push(p);
         }
     }
+    front
+}
+
+/// The least time at which a curve reaches `error` or less: the curve's
+/// Pareto front (points sorted by time, each kept only if it beats every
+/// faster one), interpolated linearly in log-log. `None` below the lowest
+/// error it reached.
+fn time_to_reach(points: &[(f64, f64)], error: f64) -> Option<f64> {
+    let front = pareto_front(points);
     let first = front.first()?;
     if error >= first.1 {
         return Some(first.0);
@@ -822,10 +901,11 @@ fn print_scene(result: &SceneResult) {
     for curve in std::iter::once(&result.ours).chain(&result.povray) {
         for p in &curve.points {
             println!(
-                "{:<15} {:<9} {:>4} spp  wall {:>8.3} s  trace {:>8.3} s  RMSE {:.5}  p99 {:.5}",
+                "{:<15} {:<9} {:>4} spp  t {:<5} wall {:>8.3} s  trace {:>8.3} s  RMSE {:.5}  p99 {:.5}",
                 result.spec.name,
                 curve.renderer.name(),
                 p.samples,
+                p.budget.threshold,
                 p.wall,
                 p.trace,
                 p.rmse,
@@ -842,17 +922,19 @@ fn print_scene(result: &SceneResult) {
 }
 
 fn write_csv(path: &Path, results: &[SceneResult]) -> Result<(), String> {
-    let mut text = String::from("scene,renderer,knob,budget,samples_per_pixel,wall_s,trace_s,rmse,p99\n");
+    let mut text =
+        String::from("scene,renderer,knob,budget,threshold,samples_per_pixel,wall_s,trace_s,rmse,p99\n");
     for result in results {
         for curve in std::iter::once(&result.ours).chain(&result.povray) {
             for p in &curve.points {
                 let _ = writeln!(
                     text,
-                    "{},{},{},{},{},{:.4},{:.4},{:.6},{:.6}",
+                    "{},{},{},{},{},{},{:.4},{:.4},{:.6},{:.6}",
                     result.spec.name,
                     curve.renderer.name(),
                     result.spec.knob.name(),
-                    p.budget,
+                    p.budget.n,
+                    p.budget.threshold,
                     p.samples,
                     p.wall,
                     p.trace,
@@ -1116,9 +1198,16 @@ fn plot_panel<DB: DrawingBackend>(
         };
         let wall: Vec<(f64, f64)> = curve.points.iter().map(|p| (p.wall, p.rmse)).collect();
         let trace: Vec<(f64, f64)> = curve.points.iter().map(|p| (p.trace.max(t_min), p.rmse)).collect();
-        chart.draw_series(LineSeries::new(wall.clone(), color.stroke_width(2)))?;
+        // Lines follow each curve's Pareto front (the points the
+        // comparison interpolates); the dots are every setting measured.
+        chart.draw_series(LineSeries::new(pareto_front(&wall), color.stroke_width(2)))?;
         chart.draw_series(wall.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
-        chart.draw_series(DashedLineSeries::new(trace.clone(), 6, 4, color.mix(0.6).stroke_width(1)))?;
+        chart.draw_series(DashedLineSeries::new(
+            pareto_front(&trace),
+            6,
+            4,
+            color.mix(0.6).stroke_width(1),
+        ))?;
         chart.draw_series(trace.iter().map(|&p| Circle::new(p, 3, color.mix(0.6).stroke_width(1))))?;
     }
     if let Some((wall, _)) = result.povray_single {

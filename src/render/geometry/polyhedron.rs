@@ -28,6 +28,33 @@ pub struct Mesh {
     pub triangles: usize,
     /// Object-space bounds.
     pub bounds: Aabb<f64>,
+    /// Which build of the traversal runs (see [`Isa`]).
+    pub isa: Isa,
+}
+
+/// The instruction sets the mesh traversal is compiled for. The binary
+/// targets baseline x86_64 (SSE2), so the traversal is compiled a second
+/// time with AVX2 enabled and picked at run time: the same source and the
+/// same operations in the same order (no FMA: AVX2 does not imply it, and
+/// Rust never contracts `a * b + c` by itself), so both give the same hits
+/// bit for bit; the AVX2 build gets three-operand VEX encodings (fewer
+/// register copies) and wider scalar-to-vector moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    Baseline,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+impl Isa {
+    /// The best build this CPU runs.
+    pub fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            return Isa::Avx2;
+        }
+        Isa::Baseline
+    }
 }
 
 /// The per-ray data of a mesh traversal.
@@ -137,7 +164,7 @@ impl Mesh {
             },
             || Bvh4::collapse(&bvh, |first, count| (first_pack[first as usize], count.div_ceil(4))),
         );
-        Mesh { bvh, packs, triangles: tris.len(), bounds }
+        Mesh { bvh, packs, triangles: tris.len(), bounds, isa: Isa::detect() }
     }
 
     /// The nearest hit in `(t_min, t_max)`: its `t` and triangle slot.
@@ -174,6 +201,38 @@ impl Mesh {
     /// the closest hit); otherwise boxes come in tree order.
     #[inline(always)]
     fn each_candidate<const ORDERED: bool>(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        t_min: f64,
+        t_max: f64,
+        hit: impl FnMut(f32, u32, &mut f32) -> bool,
+    ) {
+        match self.isa {
+            Isa::Baseline => self.candidates::<ORDERED>(o, d, t_min, t_max, hit),
+            // SAFETY: `Isa::Avx2` is only chosen where the CPU has AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.candidates_avx2::<ORDERED>(o, d, t_min, t_max, hit) },
+        }
+    }
+
+    /// [`Mesh::candidates`] compiled with AVX2 (the body is inlined here,
+    /// so all of the traversal is).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn candidates_avx2<const ORDERED: bool>(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        t_min: f64,
+        t_max: f64,
+        hit: impl FnMut(f32, u32, &mut f32) -> bool,
+    ) {
+        self.candidates::<ORDERED>(o, d, t_min, t_max, hit)
+    }
+
+    #[inline(always)]
+    fn candidates<const ORDERED: bool>(
         &self,
         o: DVec3,
         d: DVec3,
@@ -320,10 +379,21 @@ mod tests {
         v.map(|p| [p.x as f32, p.y as f32, p.z as f32])
     }
 
+    /// Both builds of the traversal (the same one twice on a CPU without
+    /// AVX2).
+    fn every_isa(m: Mesh) -> Vec<Mesh> {
+        vec![Mesh { isa: Isa::Baseline, ..m.clone() }, Mesh { isa: Isa::detect(), ..m }]
+    }
+
     #[test]
     fn closest_and_every_hit_agree_with_brute_force() {
         let p = soup(3000);
-        let m = Mesh::new(&p);
+        for m in every_isa(Mesh::new(&p)) {
+            closest_and_every_hit_agree(&p, &m);
+        }
+    }
+
+    fn closest_and_every_hit_agree(p: &Polyhedron, m: &Mesh) {
         assert_eq!(m.triangles, 3000);
         let mut s = 99u64;
         let mut next = || {
@@ -334,7 +404,7 @@ mod tests {
         for _ in 0..500 {
             let o = DVec3::new(next(), next(), -2.0);
             let d = DVec3::new(0.2 * next() - 0.1, 0.2 * next() - 0.1, 1.0).normalize();
-            let want = brute(&p, o, d);
+            let want = brute(p, o, d);
             let got = m.first(o, d, 0.0, f64::INFINITY);
             assert_eq!(got.map(|h| h.0 as f32), want.first().map(|h| h.0));
             if let Some((_, slot)) = got {

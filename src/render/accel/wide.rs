@@ -195,7 +195,9 @@ impl Bvh4 {
                     return;
                 }
             } else {
-                let node = &self.nodes[index as usize];
+                // SAFETY: `collapse_into` writes only indices of nodes it
+                // pushed, and the root exists (checked above).
+                let node = unsafe { self.nodes.get_unchecked(index as usize) };
                 let (mask, near) = node.hit(&r, t_min4, F4::splat(t_max));
                 if mask.is_power_of_two() {
                     // One child hit (the common case deep in the tree).

@@ -199,13 +199,17 @@ impl Bvh4 {
                 // pushed, and the root exists (checked above).
                 let node = unsafe { self.nodes.get_unchecked(index as usize) };
                 let (mask, near) = node.hit(&r, t_min4, F4::splat(t_max));
-                if mask.is_power_of_two() {
+                // `mask` without its lowest lane: zero when at most one
+                // child is hit, a power of two when exactly two are.
+                let rest = mask & mask.wrapping_sub(1);
+                if mask == 0 {
+                    // Nothing hit: take a waiting child below.
+                } else if rest == 0 {
                     // One child hit (the common case deep in the tree).
                     let k = mask.trailing_zeros() as usize;
                     (index, count) = (node.index[k], node.count[k]);
                     continue;
-                }
-                if mask != 0 && !ORDERED {
+                } else if !ORDERED {
                     let near = near.to_array();
                     let mut lanes = mask;
                     while lanes != 0 {
@@ -214,18 +218,18 @@ impl Bvh4 {
                         stack[sp] = MaybeUninit::new((near[k], node.index[k], node.count[k]));
                         sp += 1;
                     }
-                } else if (mask & mask.wrapping_sub(1)).is_power_of_two() {
+                } else if rest & rest.wrapping_sub(1) == 0 {
                     // Two children hit: nearer first (on a tie the later
                     // lane, as the general sort below has it).
                     let near = near.to_array();
                     let a = mask.trailing_zeros() as usize;
-                    let b = (mask & mask.wrapping_sub(1)).trailing_zeros() as usize;
+                    let b = rest.trailing_zeros() as usize;
                     let (first, second) = if near[b] <= near[a] { (b, a) } else { (a, b) };
                     stack[sp] = MaybeUninit::new((near[second], node.index[second], node.count[second]));
                     sp += 1;
                     (index, count) = (node.index[first], node.count[first]);
                     continue;
-                } else if mask != 0 {
+                } else {
                     let near = near.to_array();
                     // The hit children, sorted by entry distance, farthest
                     // first (at most four: insertion sort).

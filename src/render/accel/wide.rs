@@ -232,26 +232,26 @@ impl Bvh4 {
                 } else {
                     let near = near.to_array();
                     // The hit children, sorted by entry distance, farthest
-                    // first (at most four: insertion sort).
-                    let mut hits = [(0.0f32, 0u32, 0u32); 4];
-                    let mut n = 0;
+                    // first (at most four: insertion sort), straight onto
+                    // the stack; the nearest is then taken off the top.
+                    let base = sp;
                     for (k, &entry) in near.iter().enumerate() {
                         if mask & (1 << k) == 0 {
                             continue;
                         }
-                        let mut j = n;
-                        while j > 0 && hits[j - 1].0 < entry {
-                            hits[j] = hits[j - 1];
+                        let mut j = sp;
+                        // SAFETY: slots `base..sp` were written in this loop.
+                        while j > base && unsafe { stack[j - 1].assume_init() }.0 < entry {
+                            stack[j] = stack[j - 1];
                             j -= 1;
                         }
-                        hits[j] = (entry, node.index[k], node.count[k]);
-                        n += 1;
-                    }
-                    for &entry in &hits[..n - 1] {
-                        stack[sp] = MaybeUninit::new(entry);
+                        stack[j] = MaybeUninit::new((entry, node.index[k], node.count[k]));
                         sp += 1;
                     }
-                    (index, count) = (hits[n - 1].1, hits[n - 1].2);
+                    sp -= 1;
+                    // SAFETY: written just above.
+                    let (_, i, c) = unsafe { stack[sp].assume_init() };
+                    (index, count) = (i, c);
                     continue;
                 }
             }

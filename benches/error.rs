@@ -22,6 +22,8 @@
 //! (POV-Ray's only when `povray` is installed), checking that the error
 //! falls as the budget grows. It writes nothing into `docs/`.
 
+#[path = "common/spheres.rs"]
+mod spheres;
 use plotters::prelude::*;
 use scenetool::Scene;
 use scenetool::crosscheck::metrics::{self, RgbImage};
@@ -464,7 +466,9 @@ fn scene_file(config: &Config, spec: &SceneSpec) -> Result<PathBuf, String> {
         Source::Spheres10k => {
             let path = config.work.join("spheres-10k.scene");
             if !path.is_file() {
-                let text = scenetool::export::scene::write_string(&spheres_scene());
+                let text = scenetool::export::scene::write_string(&spheres::spheres_scene(
+                    scenetool::scene::Effects { octree: true, octree_max_per_leaf: 8, ..Default::default() },
+                ));
                 scenetool::util::write_atomic(&path, text.as_bytes())
                     .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
             }
@@ -489,42 +493,6 @@ fn scene_file(config: &Config, spec: &SceneSpec) -> Result<PathBuf, String> {
             Ok(path)
         }
     }
-}
-
-/// 100 x 100 spheres on a plane, one in five a mirror, two lights, the
-/// octree on (8 objects per leaf).
-fn spheres_scene() -> Scene {
-    use glam::DVec3;
-    use scenetool::scene::{Effects, Light, Material, Object, Shape, Viewport};
-    let mut objects = vec![Object::new(
-        Material { kd: 0.8, ks: 0.0, ..Material::default() },
-        Shape::Plane { point: DVec3::ZERO, normal: DVec3::Y },
-    )];
-    for i in 0..100 {
-        for j in 0..100 {
-            let center = DVec3::new(i as f64 - 49.5, 0.4, -(j as f64));
-            let reflective = (i * 7 + j * 3) % 5 == 0;
-            let color = DVec3::new((i % 3) as f64 / 2.0, (j % 4) as f64 / 3.0, 0.6);
-            objects.push(Object::new(
-                Material { reflective, ks: if reflective { 0.6 } else { 0.2 }, color, ..Material::default() },
-                Shape::Sphere { center, radius: 0.4 },
-            ));
-        }
-    }
-    let viewport = Viewport {
-        height: 3.0,
-        width: 4.0,
-        up: DVec3::Y,
-        vpn: DVec3::new(0.0, 0.35, 1.0),
-        eye_vcs: DVec3::new(0.0, 0.0, 4.0),
-        origin: DVec3::new(0.0, 2.0, 6.0),
-    };
-    let lights = vec![
-        Light { intensity: DVec3::splat(0.8), position: DVec3::new(-20.0, 30.0, 20.0), radius: None },
-        Light { intensity: DVec3::splat(0.3), position: DVec3::new(30.0, 10.0, 0.0), radius: None },
-    ];
-    let effects = Effects { octree: true, octree_max_per_leaf: 8, ..Effects::default() };
-    Scene { viewport, effects, background: DVec3::splat(0.1), ambient: DVec3::splat(0.2), lights, objects }
 }
 
 fn run_checked(command: &mut Command) -> Result<std::process::Output, String> {

@@ -22,6 +22,8 @@
 //! Run: `cargo bench --bench render` (one group: `cargo bench --bench render -- primary`).
 //! The figures and the commands are recorded in `docs/performance.md`.
 
+#[path = "common/spheres.rs"]
+mod spheres;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -99,38 +101,6 @@ fn scene_with(viewport: Viewport, lights: Vec<Light>, objects: Vec<Object>) -> S
     Scene { viewport, effects, background: DVec3::splat(0.1), ambient: DVec3::splat(0.2), lights, objects }
 }
 
-/// 100 x 100 spheres on a plane, some of them mirrors.
-fn spheres_scene() -> Scene {
-    let mut objects = vec![Object::new(
-        Material { kd: 0.8, ks: 0.0, ..Material::default() },
-        Shape::Plane { point: DVec3::ZERO, normal: DVec3::Y },
-    )];
-    for i in 0..100 {
-        for j in 0..100 {
-            let c = DVec3::new(i as f64 - 49.5, 0.4, -(j as f64));
-            let reflective = (i * 7 + j * 3) % 5 == 0;
-            let color = DVec3::new((i % 3) as f64 / 2.0, (j % 4) as f64 / 3.0, 0.6);
-            objects.push(Object::new(
-                Material { reflective, ks: if reflective { 0.6 } else { 0.2 }, color, ..Material::default() },
-                Shape::Sphere { center: c, radius: 0.4 },
-            ));
-        }
-    }
-    let viewport = Viewport {
-        height: 3.0,
-        width: 4.0,
-        up: DVec3::Y,
-        vpn: DVec3::new(0.0, 0.35, 1.0),
-        eye_vcs: DVec3::new(0.0, 0.0, 4.0),
-        origin: DVec3::new(0.0, 2.0, 6.0),
-    };
-    let lights = vec![
-        Light { intensity: DVec3::splat(0.8), position: DVec3::new(-20.0, 30.0, 20.0), radius: None },
-        Light { intensity: DVec3::splat(0.3), position: DVec3::new(30.0, 10.0, 0.0), radius: None },
-    ];
-    scene_with(viewport, lights, objects)
-}
-
 fn showcase() -> Scene {
     let text = include_str!("../fixtures/showcase.scene");
     scenetool::syntax::parse_str(text).scene.expect("the showcase parses")
@@ -195,7 +165,7 @@ fn benches(c: &mut Criterion) {
     let scene = showcase();
     let (settings, _) = RenderSettings::for_scene(&scene, Some(W), Some(H)).unwrap();
     g.bench_function("showcase_640x480", |b| b.iter(|| render(&scene, &settings, &|_| {}).unwrap()));
-    let scene = spheres_scene();
+    let scene = spheres::spheres_scene(Effects { octree_max_per_leaf: 1, ..Effects::default() });
     let (settings, _) = RenderSettings::for_scene(&scene, Some(W), Some(H)).unwrap();
     g.bench_function("spheres_10k_640x480", |b| b.iter(|| render(&scene, &settings, &|_| {}).unwrap()));
     let scene = torus_scene(torus(1000, 500));

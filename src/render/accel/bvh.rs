@@ -491,12 +491,17 @@ fn build_par<R: Real>(refs: &mut [PrimRef<R>], bounds: Bounds<R>, base: usize, d
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     fn boxes(n: usize) -> Vec<Aabb<f32>> {
-        // A deterministic scatter of small boxes.
-        let mut s = 12345u64;
+        scattered_boxes(n, 12345, 0.1)
+    }
+
+    /// A deterministic scatter of `n` cubes in [0, 10]^3, half-sizes in
+    /// [0.01, 0.01 + max_half) (shared with the wide BVH's tests).
+    pub(in crate::render::accel) fn scattered_boxes(n: usize, seed: u64, max_half: f32) -> Vec<Aabb<f32>> {
+        let mut s = seed;
         let mut next = || {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             ((s >> 40) as f32) / (1u64 << 24) as f32
@@ -504,7 +509,7 @@ mod tests {
         (0..n)
             .map(|_| {
                 let c = [next() * 10.0, next() * 10.0, next() * 10.0];
-                let h = 0.01 + next() * 0.1;
+                let h = 0.01 + next() * max_half;
                 Aabb { min: [c[0] - h, c[1] - h, c[2] - h], max: [c[0] + h, c[1] + h, c[2] + h] }
             })
             .collect()

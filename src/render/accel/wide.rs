@@ -338,18 +338,7 @@ mod tests {
     use super::*;
 
     fn boxes(n: usize, seed: u64) -> Vec<Aabb<f32>> {
-        let mut s = seed;
-        let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 40) as f32) / (1u64 << 24) as f32
-        };
-        (0..n)
-            .map(|_| {
-                let c = [next() * 10.0, next() * 10.0, next() * 10.0];
-                let h = 0.01 + next() * 0.3;
-                Aabb { min: [c[0] - h, c[1] - h, c[2] - h], max: [c[0] + h, c[1] + h, c[2] + h] }
-            })
-            .collect()
+        super::super::bvh::tests::scattered_boxes(n, seed, 0.3)
     }
 
     #[test]

@@ -380,20 +380,22 @@ mod tests {
         assert!(crossed.iter().all(|c| seen.contains(c)), "{seen:?}");
         assert!(seen.len() < 40, "{} boxes visited", seen.len());
     }
-    /// SplitMix64: a fixed, reproducible stream for the random cases.
-    struct Stream(u64);
+
+    /// The renderer's own generator as a fixed, reproducible stream for
+    /// the random cases.
+    struct Stream(crate::render::sampling::Rng);
 
     impl Stream {
+        fn new(seed: u64) -> Stream {
+            Stream(crate::render::sampling::Rng::new(seed, 0, 0))
+        }
+
         fn next(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^ (z >> 31)
+            self.0.next_u64()
         }
 
         fn unit(&mut self) -> f64 {
-            (self.next() >> 11) as f64 / (1u64 << 53) as f64
+            self.0.next_f64()
         }
 
         fn range(&mut self, lo: f64, hi: f64) -> f64 {
@@ -475,7 +477,7 @@ mod tests {
 
     #[test]
     fn closest_hit_equals_brute_force_on_random_rays() {
-        let mut stream = Stream(7);
+        let mut stream = Stream::new(7);
         let mut mailbox = Mailbox::default();
         for (boxes, max_per_leaf) in [(60, 1), (400, 4), (400, 8), (1500, 3)] {
             let boxes = random_boxes(&mut stream, boxes);
@@ -503,7 +505,7 @@ mod tests {
 
     #[test]
     fn any_hit_visits_every_crossed_object_once() {
-        let mut stream = Stream(11);
+        let mut stream = Stream::new(11);
         let mut mailbox = Mailbox::default();
         for (boxes, max_per_leaf) in [(300, 2), (1000, 8)] {
             let boxes = random_boxes(&mut stream, boxes);
@@ -571,7 +573,7 @@ mod tests {
         // Fifty boxes around the centre, each in all eight octants, and two
         // small ones in far corners: a split would leave each octant with
         // nearly all fifty, so the root stays a leaf.
-        let mut stream = Stream(3);
+        let mut stream = Stream::new(3);
         let mut boxes: Vec<Aabb<f64>> = (0..50)
             .map(|_| {
                 let r = stream.range(0.5, 1.5);

@@ -39,11 +39,11 @@ const SECTION_HEADING: &str = "## Run time against error";
 /// How each budget is set, for the generated section.
 const SETTINGS: &str = "\
 Budgets. *AA n x n*: ours `--aa-samples n --aa-threshold t`, POV-Ray `+AM1 +At +Rn` (method 1), jitter as \
-the scene says; n = 1 is AA off on both. t = 0 refines every pixel whose samples differ at all; on the \
-Whitted scene and the showcase each n > 1 also runs at t = 0.03, 0.1 and 0.3 (POV-Ray's default) on both, \
-the same numbers for both (ours compares the largest channel difference of a pixel's corner samples in \
-linear units, POV-Ray the summed channel difference of neighbouring samples), and each renderer's curve is \
-the Pareto front of all its points. *Lens samples*: ours `--lens-samples`, POV-Ray `blur_samples` (at least 2). *Shadow samples*: \
+the scene says; n = 1 is AA off on both. t = 0 refines every pixel whose first sample differs from a \
+neighbour's at all; on the Whitted scene, the showcase and the 10,000 spheres each n > 1 also runs at \
+t = 0.03, 0.1 and 0.3 (POV-Ray's default) on both, the same numbers for both (ours compares the largest \
+channel difference of a pixel's first sample and its eight neighbours' in linear units, POV-Ray the summed \
+channel difference of neighbouring samples), and each renderer's curve is the Pareto front of all its points. *Lens samples*: ours `--lens-samples`, POV-Ray `blur_samples` (at least 2). *Shadow samples*: \
 ours `--shadow-samples`, POV-Ray a circular `n x n` area light, n = ceil(sqrt(samples)) >= 2. *Gloss \
 samples*: ours `--gloss-samples`; POV-Ray has no glossy reflection, so the export is sharp and rendered once. \
 Effect scenes keep one pixel sample on both. Each renderer's reference is its own render at a far higher \
@@ -179,7 +179,9 @@ fn full_suite() -> Vec<SceneSpec> {
     let aa_ours = sweep(&[1, 2, 4, 8], 32, 1);
     let aa_pov = sweep(&[1, 2, 4, 8], 8, 4);
     // The same thresholds for both, from fine to POV-Ray's default (0.3),
-    // on the two scenes whose only sampled dimension is the pixel.
+    // on the scenes whose only sampled dimension is the pixel (not on the
+    // torus, where each POV-Ray run parses a 60 MB mesh2 for 4 s and the
+    // goal is met at t = 0).
     let thresholds = [0.03, 0.1, 0.3];
     let adaptive_scene = |name, source| SceneSpec {
         name,
@@ -230,13 +232,13 @@ fn full_suite() -> Vec<SceneSpec> {
             povray: None,
         },
         aa_scene("torus-1m", Source::Torus1m),
-        aa_scene("spheres-10k", Source::Spheres10k),
+        adaptive_scene("spheres-10k", Source::Spheres10k),
         // The same scene with our BVH instead of the octree the scene asks
         // for (same image): what the scene-level accelerator costs.
         SceneSpec {
             name: "spheres-10k-bvh",
             ours_args: &["--accel", "bvh"],
-            ..aa_scene("", Source::Spheres10k)
+            ..adaptive_scene("", Source::Spheres10k)
         },
     ]
 }

@@ -121,11 +121,12 @@ pub struct RenderArgs {
     /// scene's AA flag and `aa_samples=`.
     #[arg(long, value_name = "N")]
     pub aa_samples: Option<u32>,
-    /// Adaptive anti-aliasing refines a pixel when its corner samples differ
-    /// by more than this (linear units) in some channel.
+    /// Adaptive anti-aliasing refines a pixel when its first sample differs
+    /// from a neighbour's by more than this (linear units) in some channel.
     #[arg(long, value_name = "T", default_value_t = 0.02)]
     pub aa_threshold: f64,
-    /// `adaptive`: four corner samples, the rest only where they disagree;
+    /// `adaptive`: one sample per pixel, the rest where it differs from a
+    /// neighbour's;
     /// `full`: all n x n everywhere.
     #[arg(long, value_enum, default_value_t = AaModeArg::Adaptive)]
     pub aa_mode: AaModeArg,

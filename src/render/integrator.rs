@@ -44,6 +44,8 @@ pub struct Counters {
     pub cut_by_depth: u64,
     /// Pixels refined by adaptive anti-aliasing.
     pub refined_pixels: u64,
+    /// Pixels whose value had a NaN or infinite channel (written as 0).
+    pub nonfinite_pixels: u64,
 }
 
 impl std::ops::Add for Counters {
@@ -58,6 +60,7 @@ impl std::ops::Add for Counters {
         self.cut_by_threshold += o.cut_by_threshold;
         self.cut_by_depth += o.cut_by_depth;
         self.refined_pixels += o.refined_pixels;
+        self.nonfinite_pixels += o.nonfinite_pixels;
         self
     }
 }

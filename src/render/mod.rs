@@ -122,7 +122,8 @@ pub struct AntiAliasing {
     pub jitter: bool,
     pub mode: AaMode,
     /// Adaptive mode: a pixel is refined to all n x n samples only when its
-    /// four corner samples differ by more than this in some channel.
+    /// first sample differs by more than this in some channel from that of
+    /// one of its eight neighbours.
     pub threshold: f64,
 }
 
@@ -146,7 +147,8 @@ impl AntiAliasing {
 /// Whether every pixel gets all n x n samples.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum AaMode {
-    /// Four corner samples first; the rest only where they disagree.
+    /// One sample per pixel first; the rest only where it differs from a
+    /// neighbour's.
     Adaptive,
     /// All n x n samples everywhere.
     Full,
@@ -389,8 +391,7 @@ pub fn render(
         let build_time = start.elapsed();
         let mut effective = settings.clone();
         let plan = plan::plan(scene, &world, &mut effective);
-        let (image, totals, trace_time) = trace_image(&world, &effective, progress);
-        let c = totals.counters;
+        let (image, c, trace_time) = trace_image(&world, &effective, progress);
         let stats = RenderStats {
             rays: RayCounts {
                 primary: c.primary,
@@ -402,7 +403,7 @@ pub fn render(
             cut_by_threshold: c.cut_by_threshold,
             cut_by_max_depth: c.cut_by_depth,
             refined_pixels: c.refined_pixels,
-            nonfinite_samples: totals.nonfinite,
+            nonfinite_samples: c.nonfinite_pixels,
             build_time,
             trace_time,
             threads: rayon::current_num_threads(),
@@ -420,7 +421,7 @@ pub fn trace_image(
     world: &world::World,
     settings: &RenderSettings,
     progress: &(dyn Fn(u64) + Sync),
-) -> (Image, parallel::Totals, Duration) {
+) -> (Image, Counters, Duration) {
     let start = Instant::now();
     let (w, h) = (settings.width, settings.height);
     let mut image = Image::new(w, h);
@@ -477,14 +478,11 @@ pub fn trace_image(
             }
             sum / (m * m) as f64
         };
-    let totals = parallel::render_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
-        let pixel = j as u64 * w as u64 + i as u64;
-        if n == 1 {
-            let (s, t) = ((i as f64 + 0.5) / w as f64, (j as f64 + 0.5) / h as f64);
-            return sample_window(s, t, pixel, 0, scratch, counters);
-        }
-        // Sample of stratum (a, b): its centre, or one random point in it.
-        let mut sample = |a: u32, b: u32, counters: &mut Counters| {
+    // Sample of stratum (a, b) of pixel (i, j): its centre, or one random
+    // point in it.
+    let stratum_sample =
+        |i: u32, j: u32, (a, b): (u32, u32), scratch: &mut world::Scratch, counters: &mut Counters| {
+            let pixel = j as u64 * w as u64 + i as u64;
             let (da, db) = if aa.jitter {
                 let mut rng = sampling::Rng::new(settings.seed, pixel, (b * n + a) as u64);
                 (rng.next_f64(), rng.next_f64())
@@ -495,28 +493,120 @@ pub fn trace_image(
             let t = (j as f64 + (b as f64 + db) / n as f64) / h as f64;
             sample_window(s, t, pixel, (b * n + a) as u64, scratch, counters)
         };
-        let last = n - 1;
-        let corners = [(0, 0), (last, 0), (0, last), (last, last)];
-        let mut sum = glam::DVec3::ZERO;
-        let (mut lo, mut hi) = (glam::DVec3::splat(f64::INFINITY), glam::DVec3::splat(f64::NEG_INFINITY));
-        for &(a, b) in &corners {
-            let c = sample(a, b, counters);
-            sum += c;
-            lo = lo.min(c);
-            hi = hi.max(c);
+    let finish = |c: glam::DVec3, counters: &mut Counters| {
+        let v = [c.x as f32, c.y as f32, c.z as f32];
+        if v.iter().all(|x| x.is_finite()) {
+            v
+        } else {
+            counters.nonfinite_pixels += 1;
+            [0.0; 3]
         }
-        if aa.mode == AaMode::Adaptive && (hi - lo).max_element() <= aa.threshold {
-            return sum / 4.0;
+    };
+    if n == 1 {
+        let counters = parallel::map_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
+            let pixel = j as u64 * w as u64 + i as u64;
+            let (s, t) = ((i as f64 + 0.5) / w as f64, (j as f64 + 0.5) / h as f64);
+            finish(sample_window(s, t, pixel, 0, scratch, counters), counters)
+        });
+        return (image, counters, start.elapsed());
+    }
+    // The probe, a pixel's first sample, is one of its strata where that
+    // stratum is as good an estimate of the pixel's mean as any single
+    // sample: with jitter a stratum drawn per pixel (the probe is then
+    // uniform in the pixel), with regular strata and odd n the centre one.
+    // Regular strata with even n have no centre stratum: their probe is an
+    // extra sample at the pixel centre, and a refined pixel traces all
+    // n x n.
+    let probe_stratum = |pixel: u64| -> Option<(u32, u32)> {
+        if aa.jitter {
+            let mut rng = sampling::Rng::new(settings.seed, pixel, (n * n) as u64);
+            Some(((rng.next_u64() % n as u64) as u32, (rng.next_u64() % n as u64) as u32))
+        } else {
+            (n % 2 == 1).then_some((n / 2, n / 2))
         }
+    };
+    let probe = |i: u32, j: u32, scratch: &mut world::Scratch, counters: &mut Counters| {
+        let pixel = j as u64 * w as u64 + i as u64;
+        match probe_stratum(pixel) {
+            Some(ab) => stratum_sample(i, j, ab, scratch, counters),
+            None => {
+                let (s, t) = ((i as f64 + 0.5) / w as f64, (j as f64 + 0.5) / h as f64);
+                sample_window(s, t, pixel, (n * n) as u64, scratch, counters)
+            }
+        }
+    };
+    // The mean of all n x n strata, given the probe where it is one of them.
+    let all_strata = |i: u32,
+                      j: u32,
+                      probed: Option<((u32, u32), glam::DVec3)>,
+                      scratch: &mut world::Scratch,
+                      counters: &mut Counters| {
         counters.refined_pixels += 1;
+        let mut sum = probed.map_or(glam::DVec3::ZERO, |(_, c)| c);
         for b in 0..n {
             for a in 0..n {
-                if !corners.contains(&(a, b)) {
-                    sum += sample(a, b, counters);
+                if probed.map(|(ab, _)| ab) != Some((a, b)) {
+                    sum += stratum_sample(i, j, (a, b), scratch, counters);
                 }
             }
         }
         sum / (n * n) as f64
-    });
-    (image, totals, start.elapsed())
+    };
+    let counters = if aa.mode == AaMode::Full {
+        parallel::map_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
+            let probed = probe_stratum(j as u64 * w as u64 + i as u64)
+                .map(|ab| (ab, stratum_sample(i, j, ab, scratch, counters)));
+            finish(all_strata(i, j, probed, scratch, counters), counters)
+        })
+    } else {
+        // Adaptive: one probe per pixel first; then the strata only where
+        // the probes show an edge or a feature (`Probes::needs_strata`).
+        let mut probes = vec![glam::DVec3::ZERO; image.pixels.len()];
+        let first = parallel::map_rows(w, &mut probes, &|_| {}, |i, j, scratch, counters| {
+            probe(i, j, scratch, counters)
+        });
+        let probes = Probes { values: &probes, width: w, height: h };
+        let second = parallel::map_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
+            let p = probes.at(i, j);
+            if !probes.needs_strata(i, j, aa.threshold) {
+                return finish(p, counters);
+            }
+            let probed = probe_stratum(j as u64 * w as u64 + i as u64).map(|ab| (ab, p));
+            finish(all_strata(i, j, probed, scratch, counters), counters)
+        });
+        first + second
+    };
+    (image, counters, start.elapsed())
+}
+
+/// The first samples of every pixel, the first pass of adaptive
+/// anti-aliasing.
+struct Probes<'a> {
+    values: &'a [glam::DVec3],
+    width: u32,
+    height: u32,
+}
+
+impl Probes<'_> {
+    fn at(&self, i: u32, j: u32) -> glam::DVec3 {
+        self.values[j as usize * self.width as usize + i as usize]
+    }
+
+    /// Whether pixel (i, j) needs all its strata: some channel of its probe
+    /// differs by more than `threshold` from that of one of its eight
+    /// neighbours. Comparing with the neighbours (not only samples inside
+    /// the pixel) is what finds an edge that crosses the pixel between its
+    /// samples; both pixels beside an edge are refined, as the edge may lie
+    /// in either. A NaN probe always counts as different.
+    fn needs_strata(&self, i: u32, j: u32, threshold: f64) -> bool {
+        let p = self.at(i, j);
+        let (i0, i1) = (i.saturating_sub(1), (i + 1).min(self.width - 1));
+        let (j0, j1) = (j.saturating_sub(1), (j + 1).min(self.height - 1));
+        (j0..=j1).any(|y| {
+            (i0..=i1).any(|x| {
+                let d = (self.at(x, y) - p).abs();
+                d.is_nan() || d.max_element() > threshold
+            })
+        })
+    }
 }

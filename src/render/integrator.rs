@@ -227,7 +227,7 @@ impl Tracer<'_> {
             // away skips the pow call (a measured share of the trace time)
             // and the value stays bit for bit what it was.
             let spec = if m.ks != 0.0 && (rv > 0.0 || m.exponent == 0.0) {
-                m.ks * rv.max(0.0).powf(m.exponent)
+                m.ks * m.phong(rv.max(0.0))
             } else {
                 0.0
             };

@@ -21,21 +21,17 @@ use scenetool::scene::{Csg, CsgOp, Effects, Light, Material, Object, Polyhedron,
 // ---------------------------------------------------------------------------
 // Helpers
 
-/// SplitMix64: a tiny deterministic generator (the suite must not depend on
-/// a seed that changes between runs).
-struct Rng(u64);
+/// Random cases from the renderer's own counter-based generator, seeded
+/// per test (the suite must not depend on a seed that changes between runs).
+struct Cases(scenetool::render::sampling::Rng);
 
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+impl Cases {
+    fn new(seed: u64) -> Cases {
+        Cases(scenetool::render::sampling::Rng::new(seed, 0, 0))
     }
     /// Uniform in [0, 1).
     fn f(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.next_f64()
     }
     /// Uniform on the unit sphere.
     fn dir(&mut self) -> DVec3 {
@@ -251,7 +247,7 @@ fn face_normals(p: &Polyhedron) -> Vec<DVec3> {
 
 /// A random unit direction `u` with `u . n > margin` for every `n` (by
 /// rejection around their mean).
-fn direction_facing(normals: &[DVec3], margin: f64, rng: &mut Rng) -> DVec3 {
+fn direction_facing(normals: &[DVec3], margin: f64, rng: &mut Cases) -> DVec3 {
     let mean = normals.iter().copied().sum::<DVec3>().normalize();
     loop {
         let u = (mean + 0.8 * rng.dir()).normalize();
@@ -291,9 +287,9 @@ fn closed_mesh_edges_and_vertices_never_leak() {
     assert_eq!(around_edge.len(), 480);
     assert!(around_edge.values().all(|n| n.len() == 2), "closed: every edge has two faces");
     let margin = 3f64.to_radians().sin();
-    let mut rng = Rng(7);
+    let mut rng = Cases::new(7);
     let (mut rays, mut misses, mut off_target) = (0u64, 0u64, 0u64);
-    let mut shoot = |target: DVec3, facing: &[DVec3], rng: &mut Rng| {
+    let mut shoot = |target: DVec3, facing: &[DVec3], rng: &mut Cases| {
         let o = target + rng.f().mul_add(5.0, 1.0) * direction_facing(facing, margin, rng);
         let o_in = c + 0.8 * r * rng.f().cbrt() * rng.dir();
         for o in [o, o_in] {
@@ -340,7 +336,7 @@ fn triangle_fan_around_one_vertex_never_leaks() {
     let poly = Polyhedron { vertices, faces };
     let mesh = Mesh::new(&poly);
     let apex32 = f32_vertex(apex);
-    let mut rng = Rng(11);
+    let mut rng = Cases::new(11);
     let (mut rays, mut misses, mut off) = (0u64, 0u64, 0u64);
     for i in 0..200_000u32 {
         let target = if i % 2 == 0 {
@@ -1013,7 +1009,7 @@ proptest! {
     fn prop_mesh_bvh_equals_brute_force(seed in any::<u64>(), o in vec3(-4.0..4.0), d in unit_dir()) {
         // A random triangle soup of 200 faces: the BVH's nearest hit is the
         // minimum over all triangles tested one by one.
-        let mut rng = Rng(seed);
+        let mut rng = Cases::new(seed);
         let vertices: Vec<DVec3> = (0..300).map(|_| 2.0 * DVec3::new(rng.f(), rng.f(), rng.f()) - 1.0).collect();
         let faces: Vec<[u32; 3]> = (0..200).map(|i| {
             let k = i * 3 / 2;

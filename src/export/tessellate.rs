@@ -187,36 +187,14 @@ fn quadric_eval(c: &[f64; 10], p: DVec3) -> (f64, DVec3) {
     (value, gradient)
 }
 
-/// The exact bounding box of an ellipsoid quadric, `None` when the quadric
-/// is not a (non-empty) ellipsoid.
+/// The bounding box of an ellipsoid quadric (the renderer's, a millionth
+/// wider than exact), `None` when the quadric is not a (non-empty)
+/// ellipsoid. A negated ellipsoid (negative definite) has the same surface,
+/// so it is bounded too, unlike for the renderer, whose solid is then the
+/// outside.
 pub fn ellipsoid_bounds(c: &[f64; 10]) -> Option<(DVec3, DVec3)> {
-    // Quadratic part as a symmetric matrix Q, linear part b: f = p'Qp + b'p + J.
-    let q = DMat3::from_cols(
-        DVec3::new(c[0], c[3] / 2.0, c[4] / 2.0),
-        DVec3::new(c[3] / 2.0, c[1], c[5] / 2.0),
-        DVec3::new(c[4] / 2.0, c[5] / 2.0, c[2]),
-    );
-    let b = DVec3::new(c[6], c[7], c[8]);
-    // Positive definite by Sylvester's criterion (negate a negative
-    // definite one: same surface, same interior after the sign flip).
     let sign = if c[0] < 0.0 { -1.0 } else { 1.0 };
-    let (q, b, j) = (q * sign, b * sign, c[9] * sign);
-    let m1 = q.x_axis.x;
-    let m2 = q.x_axis.x * q.y_axis.y - q.y_axis.x * q.x_axis.y;
-    let m3 = q.determinant();
-    if !(m1 > 0.0 && m2 > 0.0 && m3 > 0.0) {
-        return None;
-    }
-    let qi = q.inverse();
-    let centre = -0.5 * (qi * b);
-    // f(centre + d) = d'Qd - k with k = centre'Q centre - J.
-    let k = centre.dot(q * centre) - j;
-    if k.is_nan() || k <= 0.0 {
-        return None;
-    }
-    // Half extent along axis i is sqrt(k * (Q^-1)_ii).
-    let half = DVec3::new((k * qi.x_axis.x).sqrt(), (k * qi.y_axis.y).sqrt(), (k * qi.z_axis.z).sqrt());
-    Some((centre - half, centre + half))
+    crate::render::geometry::quadric::bounds(&c.map(|x| x * sign))
 }
 
 /// Marching tetrahedra over the box `[lo, hi]` on an `n`³ grid. Cells are
@@ -347,8 +325,12 @@ mod tests {
         // (x-1)^2/4 + y^2 + z^2/9 = 1
         let c = [0.25, 1.0, 1.0 / 9.0, 0.0, 0.0, 0.0, -0.5, 0.0, 0.0, 0.25 - 1.0];
         let (lo, hi) = ellipsoid_bounds(&c).unwrap();
-        assert!((lo - DVec3::new(-1.0, -1.0, -3.0)).length() < 1e-12);
-        assert!((hi - DVec3::new(3.0, 1.0, 3.0)).length() < 1e-12);
+        // The exact box, widened by at most a millionth of the extent.
+        let (exact_lo, exact_hi) = (DVec3::new(-1.0, -1.0, -3.0), DVec3::new(3.0, 1.0, 3.0));
+        assert!(lo.cmple(exact_lo).all() && hi.cmpge(exact_hi).all());
+        assert!((lo - exact_lo).length() < 1e-5 && (hi - exact_hi).length() < 1e-5);
+        // The negated equation is the same surface, with the same box.
+        assert_eq!(ellipsoid_bounds(&c.map(|x| -x)), Some((lo, hi)));
         let mesh = quadric(&c, lo - 0.01, hi + 0.01, 24);
         assert!(mesh.triangle_count() > 500);
         for p in &mesh.positions {

@@ -3,17 +3,20 @@
 use glam::DVec3;
 
 /// The entry and exit parameters of the line `o + t d` through the sphere,
-/// `None` when it misses. Numerically stable (pbrt-v4 `Sphere::BasicIntersect`):
-/// the discriminant comes from the distance of the line to the centre, not
-/// from `b^2 - ac`, and the roots from `q = -(b + sign(b) sqrt(disc))`.
+/// `None` when it misses. Numerically stable: the discriminant comes from
+/// the line's distance to the centre, `a r² - |oc x d|²` (the cross product
+/// gives that distance without the cancellation of `b² - a c` far from the
+/// sphere; Haines et al., "Precision Improvements for Ray/Sphere
+/// Intersection", Ray Tracing Gems ch. 7), and the roots from
+/// `q = -(b + sign(b) sqrt(disc))`. No division or square root comes before
+/// the discriminant's, so a miss costs neither, and the two roots' divisions
+/// are independent.
 #[inline]
 pub fn line(c: DVec3, r: f64, o: DVec3, d: DVec3) -> Option<(f64, f64)> {
     let oc = o - c;
     let a = d.length_squared();
     let b = oc.dot(d);
-    let l = oc - (b / a) * d;
-    let ll = l.length();
-    let disc = a * (r - ll) * (r + ll);
+    let disc = a * r * r - oc.cross(d).length_squared();
     if disc.is_nan() || disc < 0.0 {
         return None;
     }

@@ -948,12 +948,15 @@ proptest! {
     #[test]
     fn prop_plane_and_rect(p in vec3(-3.0..3.0), n in unit_dir(), o in vec3(-10.0..10.0), d in unit_dir(),
                            x in (-3.0f64..0.0, 0.1f64..3.0), z in (-3.0f64..0.0, 0.1f64..3.0)) {
-        if let Some(t) = plane::line(p, n, o, d) {
+        let inf = f64::INFINITY;
+        if let Some(t) = plane::crossing(p, n, o, d, -inf, inf) {
             prop_assert!(t.is_finite());
             prop_assert!((o + t * d - p).dot(n).abs() <= 1e-12 * (1.0 + t.abs()) * 20.0);
             // The only candidate of a plane is the sign change of its distance.
             let side0 = (o - p).dot(n);
             prop_assert!(t > 0.0 || side0 * d.dot(n) >= 0.0);
+            // Ahead of the origin, the sign shortcut agrees with the quotient.
+            prop_assert_eq!(plane::crossing(p, n, o, d, 0.0, inf), (t > 0.0).then_some(t));
         } else {
             prop_assert_eq!(d.dot(n), 0.0);
         }

@@ -136,7 +136,7 @@ impl Geom {
                 let v = [v[0].to_array(), v[1].to_array(), v[2].to_array()];
                 triangle::intersect(&r, &v, t_min, t_max).map(|h| (h.t, 0))
             }
-            Geom::Plane { p, n } => plane::line(*p, *n, o, d).filter(|&t| ok(t)).map(|t| (t, 0)),
+            Geom::Plane { p, n } => plane::crossing(*p, *n, o, d, t_min, t_max).map(|t| (t, 0)),
             Geom::Quadric { q } => quadric::first(q, o, d, t_min, t_max).map(|t| (t, 0)),
             Geom::Mesh(m) => meshes[*m as usize].first(o, d, t_min, t_max),
         }

@@ -3,14 +3,20 @@
 
 use glam::DVec3;
 
-/// The parameter where the line crosses the plane; `None` when parallel.
+/// The parameter where the line crosses the plane, when it lies in
+/// `(t_min, t_max)`. A crossing behind the origin (with `t_min >= 0`) is
+/// told from the signs alone, exactly the sign of the quotient, so the
+/// division, whose latency is a measured share of shadow rays' time, is
+/// only done for a crossing ahead.
 #[inline]
-pub fn line(p: DVec3, n: DVec3, o: DVec3, d: DVec3) -> Option<f64> {
+pub fn crossing(p: DVec3, n: DVec3, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<f64> {
     let denom = d.dot(n);
-    if denom == 0.0 {
+    let num = (p - o).dot(n);
+    if denom == 0.0 || (t_min >= 0.0 && (num == 0.0 || (num > 0.0) != (denom > 0.0))) {
         return None;
     }
-    Some((p - o).dot(n) / denom)
+    let t = num / denom;
+    (t > t_min && t < t_max).then_some(t)
 }
 
 /// Whether a point is strictly inside (behind the plane).
@@ -32,8 +38,19 @@ mod tests {
     #[test]
     fn crossing_and_side() {
         let (p, n) = (DVec3::new(0.0, 1.0, 0.0), DVec3::Y);
-        assert_eq!(line(p, n, DVec3::new(3.0, 5.0, 1.0), DVec3::new(0.0, -2.0, 0.0)), Some(2.0));
-        assert_eq!(line(p, n, DVec3::ZERO, DVec3::X), None);
+        let inf = f64::INFINITY;
+        let (above, down) = (DVec3::new(3.0, 5.0, 1.0), DVec3::new(0.0, -2.0, 0.0));
+        assert_eq!(crossing(p, n, above, down, 0.0, inf), Some(2.0));
+        assert_eq!(crossing(p, n, above, down, 0.0, 2.0), None, "not before t_max");
+        assert_eq!(crossing(p, n, above, down, 2.0, inf), None, "not after t_min");
+        // Parallel; behind the origin (both sides of the plane); on it.
+        assert_eq!(crossing(p, n, DVec3::ZERO, DVec3::X, 0.0, inf), None);
+        assert_eq!(crossing(p, n, above, -down, 0.0, inf), None);
+        assert_eq!(crossing(p, n, DVec3::ZERO, down, 0.0, inf), None);
+        assert_eq!(crossing(p, n, DVec3::ZERO, -down, 0.0, inf), Some(0.5));
+        assert_eq!(crossing(p, n, p, down, 0.0, inf), None);
+        // With t_min < 0 (a whole line) a crossing behind counts.
+        assert_eq!(crossing(p, n, above, -down, -inf, inf), Some(-2.0));
         assert!(inside(p, n, DVec3::ZERO));
         assert!(!inside(p, n, DVec3::new(0.0, 2.0, 0.0)));
         assert_eq!(refine(p, n, DVec3::new(4.0, 7.0, -1.0)), DVec3::new(4.0, 1.0, -1.0));

@@ -499,6 +499,11 @@ fn scene_file(config: &Config, spec: &SceneSpec) -> Result<PathBuf, String> {
 
 fn run_checked(command: &mut Command) -> Result<std::process::Output, String> {
     let output = command.output().map_err(|e| format!("cannot run {command:?}: {e}"))?;
+    checked(command, output)
+}
+
+/// `output`, or an error with its status and the end of its output.
+fn checked(command: &Command, output: std::process::Output) -> Result<std::process::Output, String> {
     if !output.status.success() {
         return Err(format!(
             "{command:?} failed ({}):\n{}{}",
@@ -703,9 +708,10 @@ fn run_povray(
         .args((knob == Knob::Antialias && budget.n > 1).then(|| format!("+A{:.4}", budget.threshold)))
         .arg(format!("+L{}", scene_dir.display()))
         .current_dir(job.dir);
-    let start = Instant::now();
-    let result = run_checked(&mut command)?;
-    let wall = start.elapsed().as_secs_f64();
+    let (result, wall) = scenetool::crosscheck::povray::run(&mut command)
+        .map_err(|e| format!("cannot run {command:?}: {e}"))?;
+    let result = checked(&command, result)?;
+    let wall = wall.as_secs_f64();
     let stderr = String::from_utf8_lossy(&result.stderr);
     let trace = povray_trace_seconds(&stderr)
         .ok_or_else(|| format!("no trace time in POV-Ray's output:\n{}", tail(&stderr, 30)))?;

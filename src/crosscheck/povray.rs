@@ -83,8 +83,7 @@ pub fn render(
         .arg("+FN16")
         .arg(format!("+L{}", scene_dir.display()))
         .current_dir(&work_dir);
-    let result = command
-        .output()
+    let (result, _) = run(&mut command)
         .map_err(|source| PovRayError::Spawn { path: job.executable.to_path_buf(), source })?;
     if !result.status.success() {
         let stderr = String::from_utf8_lossy(&result.stderr);
@@ -96,4 +95,65 @@ pub fn render(
     let image = image::open(&output)
         .map_err(|e| PovRayError::Output { path: output.clone(), message: e.to_string() })?;
     Ok((RgbImage::from_dynamic(&image), sdl))
+}
+
+/// How many times a POV-Ray run killed by a signal is started again.
+pub const CRASH_RETRIES: u32 = 2;
+
+/// Runs POV-Ray and waits for it: the output and the time of the run that
+/// counted. Debian's 3.7 now and then aborts on an assertion in boost's
+/// mutex while it starts (seen under load: `pthread_mutex_scoped_lock ...
+/// Assertion '!posix::pthread_mutex_lock(m)' failed`, SIGABRT before the
+/// scene is parsed), so a run killed by a signal is started again, up to
+/// [`CRASH_RETRIES`] times; a run that exits with an error code is an
+/// answer about the scene and is returned as it is.
+pub fn run(command: &mut Command) -> std::io::Result<(std::process::Output, std::time::Duration)> {
+    let mut attempt = 0;
+    loop {
+        let start = std::time::Instant::now();
+        let output = command.output()?;
+        let elapsed = start.elapsed();
+        let killed = output.status.code().is_none();
+        if !killed || attempt == CRASH_RETRIES {
+            return Ok((output, elapsed));
+        }
+        attempt += 1;
+    }
+}
+
+#[cfg(all(test, unix))]
+mod run_tests {
+    use super::*;
+
+    /// A shell that appends a line to `log` on every start, then runs `body`.
+    fn counted(log: &Path, body: &str) -> Command {
+        let mut c = Command::new("sh");
+        c.arg("-c").arg(format!("echo run >> '{}'; {body}", log.display()));
+        c
+    }
+
+    fn runs(log: &Path) -> usize {
+        std::fs::read_to_string(log).map_or(0, |s| s.lines().count())
+    }
+
+    #[test]
+    fn a_run_killed_by_a_signal_is_started_again_an_error_exit_is_not() {
+        let dir = tempfile::tempdir().unwrap();
+        let (log, flag) = (dir.path().join("log"), dir.path().join("flag"));
+        // Crashes on the first start only.
+        let body =
+            format!("if [ -e '{0}' ]; then echo ok; else touch '{0}'; kill -ABRT $$; fi", flag.display());
+        let (out, _) = run(&mut counted(&log, &body)).unwrap();
+        assert!(out.status.success());
+        assert_eq!((String::from_utf8_lossy(&out.stdout).trim(), runs(&log)), ("ok", 2));
+        // Always crashes: given up after the retries.
+        let log2 = dir.path().join("log2");
+        let (out, _) = run(&mut counted(&log2, "kill -ABRT $$")).unwrap();
+        assert!(out.status.code().is_none());
+        assert_eq!(runs(&log2), 1 + CRASH_RETRIES as usize);
+        // An error exit is an answer: run once.
+        let log3 = dir.path().join("log3");
+        let (out, _) = run(&mut counted(&log3, "exit 3")).unwrap();
+        assert_eq!((out.status.code(), runs(&log3)), (Some(3), 1));
+    }
 }

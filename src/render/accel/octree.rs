@@ -22,15 +22,16 @@
 //! interval, and `t_max` only shrinks), and any-hit (shadow) queries must
 //! not attenuate twice.
 
-use super::bvh::{Aabb, BoxRay};
+use super::Real;
+use super::bvh::{Aabb, BoxRay, Node};
 
 /// Levels below the root at most.
 pub const MAX_DEPTH: u32 = 8;
 
-/// A ray crosses at most four of a node's children, so each level pushes at
-/// most three more entries than it pops; plus three spare slots that the
-/// branch-free push writes past the top.
-const STACK_SIZE: usize = 3 * MAX_DEPTH as usize + 5;
+/// A ray crosses at most four of a node's children, the nearest of which
+/// is visited without the stack, so each level pushes at most three: the
+/// most a traversal stack ever holds.
+const STACK_SIZE: usize = 3 * MAX_DEPTH as usize + 3;
 
 /// Objects are put in every cell their box comes within this fraction of
 /// the root's size of: traversal computes a cell's entry and exit times with
@@ -38,10 +39,18 @@ const STACK_SIZE: usize = 3 * MAX_DEPTH as usize + 5;
 /// the two cells.
 const CELL_MARGIN: f64 = 1e-9;
 
+/// One cache line per node: a visit reads nothing else (the leaf's object
+/// list aside).
 #[derive(Clone, Debug, PartialEq)]
+#[repr(C, align(64))]
 struct OctNode {
     /// The cube's centre: where the mid-planes are.
     mid: [f64; 3],
+    /// The box around the node's objects within its cell, rounded outwards
+    /// to `f32` (a ray through the empty part of a cell skips the subtree
+    /// or the object tests; a box a little too large only costs a test).
+    content_min: [f32; 3],
+    content_max: [f32; 3],
     /// Index of the first of eight consecutive children; 0 for a leaf.
     first_child: u32,
     /// A leaf's objects: `items[start..start + len]`.
@@ -53,44 +62,76 @@ struct OctNode {
 }
 
 impl OctNode {
+    fn new(mid: [f64; 3]) -> OctNode {
+        OctNode {
+            mid,
+            content_min: [f32::INFINITY; 3],
+            content_max: [f32::NEG_INFINITY; 3],
+            first_child: 0,
+            start: 0,
+            len: 0,
+            occupied: 0,
+        }
+    }
+
     fn is_leaf(&self) -> bool {
         self.first_child == 0
     }
 }
 
-/// An octree over object boxes.
+/// An object listed in a leaf, with its box rounded outwards to `f32`: the
+/// box test before the object's own spares the exact test (a division and
+/// a square root for a sphere) for most objects of a leaf the ray passes
+/// beside, and the leaf's list stays one run of memory.
 #[derive(Clone, Debug, PartialEq)]
+struct Item {
+    object: u32,
+    min: [f32; 3],
+    max: [f32; 3],
+}
+
+impl Item {
+    fn new(object: u32, b: &Aabb<f64>) -> Item {
+        Item { object, min: b.min.map(f32::from_f64_down), max: b.max.map(f32::from_f64_up) }
+    }
+
+    /// The BVH's conservative slab test ([`Node::hit`], which never misses
+    /// a box the ray touches), on this box.
+    #[inline(always)]
+    fn crossed_by(&self, ray: &BoxRay<f64>, t_min: f64, t_max: f64) -> bool {
+        let node =
+            Node { bounds: [self.min.map(f64::from), self.max.map(f64::from)], offset: 0, count: 1, axis: 0 };
+        node.hit(ray, t_min, t_max).is_some()
+    }
+}
+
+/// An octree over object boxes.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Octree {
     nodes: Vec<OctNode>,
-    /// Leaf contents: input indices.
-    items: Vec<u32>,
-    /// Per node: for a leaf, the box around its objects within its cell
-    /// (a ray through the empty part of a cell skips the object tests).
-    content: Vec<Aabb<f64>>,
-    root: Aabb<f64>,
+    /// Leaf contents, each leaf's contiguous.
+    items: Vec<Item>,
     /// Number of input boxes (the size a [`Mailbox`] needs).
     objects: usize,
 }
 
-impl Default for Octree {
-    fn default() -> Octree {
-        Octree { nodes: Vec::new(), items: Vec::new(), content: Vec::new(), root: Aabb::EMPTY, objects: 0 }
-    }
-}
-
-/// Per-thread record of which objects the current query has already handed
-/// out: the query's stamp per object, a new stamp per query, so starting a
-/// query costs nothing and checking an object is one load.
+/// Per-thread state of octree queries: which objects the current query
+/// has already handed out (the query's stamp per object, a new stamp per
+/// query, so starting a query costs nothing and checking an object is one
+/// load), and the traversal stack, kept here so that a query neither
+/// allocates nor sets up a stack of its own.
 #[derive(Clone, Debug, Default)]
 pub struct Mailbox {
     stamps: Vec<u32>,
     current: u32,
+    stack: Vec<Pending>,
 }
 
 impl Mailbox {
     fn begin(&mut self, objects: usize) {
         if self.stamps.len() < objects {
             self.stamps.resize(objects, 0);
+            self.stack.reserve(STACK_SIZE);
         }
         self.current = self.current.wrapping_add(1);
         if self.current == 0 {
@@ -98,15 +139,6 @@ impl Mailbox {
             self.stamps.fill(0);
             self.current = 1;
         }
-    }
-
-    /// `true` the first time `object` is offered in the current query.
-    #[inline]
-    fn first_visit(&mut self, object: u32) -> bool {
-        let stamp = &mut self.stamps[object as usize];
-        let first = *stamp != self.current;
-        *stamp = self.current;
-        first
     }
 }
 
@@ -159,16 +191,22 @@ impl Octree {
         if root.is_empty() {
             root = Aabb { min: [0.0; 3], max: [0.0; 3] };
         }
-        // A cube around everything, so the octants stay cubes.
+        // A cube around everything, so the octants stay cubes, with its
+        // lower corner at the objects' lower corner: along an axis where
+        // the objects span less than the cube (a flat layer of objects),
+        // they then stay inside the lower cells down to the level whose
+        // cells are about as wide as the objects' extent, where a centred
+        // cube would cut every one of them with its first mid-plane and
+        // list it in two layers of leaves.
         let size = (0..3).map(|k| root.max[k] - root.min[k]).fold(0.0, f64::max);
-        let centre: [f64; 3] = std::array::from_fn(|k| 0.5 * (root.min[k] + root.max[k]));
         let half = 0.5 * size * (1.0 + 1e-9) + 1e-300;
-        tree.root = Aabb { min: centre.map(|c| c - half), max: centre.map(|c| c + half) };
-        tree.nodes.push(OctNode { mid: centre, first_child: 0, start: 0, len: 0, occupied: 0 });
-        tree.content.push(Aabb::EMPTY);
+        let low: [f64; 3] = std::array::from_fn(|k| root.min[k] - 1e-9 * half);
+        let cube = Aabb { min: low, max: low.map(|l| l + 2.0 * half) };
+        let centre = low.map(|l| l + half);
+        tree.nodes.push(OctNode::new(centre));
         let all: Vec<u32> = (0..boxes.len() as u32).filter(|&i| !boxes[i as usize].is_empty()).collect();
         let margin = CELL_MARGIN * 2.0 * half;
-        tree.fill(0, tree.root, all, boxes, max_per_leaf.max(1), margin, 0);
+        tree.fill(0, cube, all, boxes, max_per_leaf.max(1), margin, 0);
         tree
     }
 
@@ -187,14 +225,15 @@ impl Octree {
         for &i in &items {
             content.grow(&boxes[i as usize]);
         }
-        self.content[node] = Aabb {
-            min: std::array::from_fn(|k| (content.min[k] - margin).max(cube.min[k] - margin)),
-            max: std::array::from_fn(|k| (content.max[k] + margin).min(cube.max[k] + margin)),
-        };
+        let n = &mut self.nodes[node];
+        n.content_min =
+            std::array::from_fn(|k| f32::from_f64_down((content.min[k] - margin).max(cube.min[k] - margin)));
+        n.content_max =
+            std::array::from_fn(|k| f32::from_f64_up((content.max[k] + margin).min(cube.max[k] + margin)));
         let make_leaf = |tree: &mut Octree, items: Vec<u32>| {
             tree.nodes[node].start = tree.items.len() as u32;
             tree.nodes[node].len = items.len() as u32;
-            tree.items.extend(items);
+            tree.items.extend(items.into_iter().map(|i| Item::new(i, &boxes[i as usize])));
         };
         if items.len() <= max || depth >= MAX_DEPTH {
             return make_leaf(self, items);
@@ -226,8 +265,7 @@ impl Octree {
             children.iter().enumerate().fold(0, |m, (c, (_, inside))| m | ((!inside.is_empty() as u8) << c));
         for (cb, _) in &children {
             let centre = std::array::from_fn(|k| 0.5 * (cb.min[k] + cb.max[k]));
-            self.nodes.push(OctNode { mid: centre, first_child: 0, start: 0, len: 0, occupied: 0 });
-            self.content.push(Aabb::EMPTY);
+            self.nodes.push(OctNode::new(centre));
         }
         for (c, (cb, inside)) in children.into_iter().enumerate() {
             self.fill(first + c, cb, inside, boxes, max, margin, depth + 1);
@@ -260,6 +298,9 @@ impl Octree {
             return;
         }
         mailbox.begin(self.objects);
+        let Mailbox { stamps, current, stack } = mailbox;
+        let current = *current;
+        stack.clear();
         let mut t_max = t_max;
         let inv: [f64; 3] = ray.inv_d.map(|v| if v.is_finite() { v } else { HUGE_INVERSE.copysign(v) });
         let o = ray.o;
@@ -267,83 +308,80 @@ impl Octree {
         // so a node's "near" child along an axis is the low one; `flip`
         // maps mirrored child indices back.
         let flip = (0..3).fold(0usize, |f, k| f | (((inv[k] < 0.0) as usize) << k));
-        let (mut enter, mut exit) = (f64::NEG_INFINITY, f64::INFINITY);
-        for (k, &inv) in inv.iter().enumerate() {
-            let (a, b) = ((self.root.min[k] - o[k]) * inv, (self.root.max[k] - o[k]) * inv);
-            enter = larger(enter, smaller(a, b));
-            exit = smaller(exit, larger(a, b));
-        }
-        let mut stack = [Pending { node: 0, enter, exit }; STACK_SIZE];
-        let mut top = 1;
-        while top > 0 {
-            top -= 1;
-            let Pending { node, enter, exit } = stack[top];
+        // The root's interval is the query's: the root's object box clips
+        // it like every node's. The nearest child crossed is visited next
+        // without going through the stack.
+        let mut next = Some(Pending { node: 0, enter: t_min, exit: t_max });
+        while let Some(Pending { node, enter, exit }) = next.take().or_else(|| stack.pop()) {
             if enter > t_max {
                 // Everything still on the stack starts later still.
                 break;
             }
-            if exit < t_min || enter > exit {
-                continue;
-            }
-            let n = &self.nodes[node as usize];
             // Where the ray crosses the cell only through its empty part
             // (outside the box around its objects), the subtree or the
             // leaf's object tests are skipped.
-            let b = &self.content[node as usize];
-            let (mut near, mut far) = (larger(enter, t_min), smaller(exit, t_max));
+            let n = &self.nodes[node as usize];
+            let (mut enter, mut exit) = (enter, smaller(exit, t_max));
             for k in 0..3 {
-                let (a, c) = ((b.min[k] - o[k]) * inv[k], (b.max[k] - o[k]) * inv[k]);
-                near = larger(near, smaller(a, c));
-                far = smaller(far, larger(a, c));
+                let (a, c) =
+                    ((n.content_min[k] as f64 - o[k]) * inv[k], (n.content_max[k] as f64 - o[k]) * inv[k]);
+                enter = larger(enter, smaller(a, c));
+                exit = smaller(exit, larger(a, c));
             }
-            if near > far {
+            if enter > exit {
                 continue;
             }
+            // From here on the interval is the part of the cell's inside
+            // the object box: the children are only the ones the ray
+            // crosses there, and theirs the parts of it inside them.
             if n.is_leaf() {
-                for &i in &self.items[n.start as usize..(n.start + n.len) as usize] {
-                    if mailbox.first_visit(i) && visit(i, &mut t_max) {
-                        return;
+                for item in &self.items[n.start as usize..(n.start + n.len) as usize] {
+                    // An object is stamped when first met whether or not the
+                    // ray crosses its box: the test over `(t_min, t_max)`
+                    // fails again in any later leaf, as `t_max` only shrinks.
+                    let stamp = &mut stamps[item.object as usize];
+                    if *stamp != current {
+                        *stamp = current;
+                        if item.crossed_by(ray, t_min, t_max) && visit(item.object, &mut t_max) {
+                            return;
+                        }
                     }
                 }
                 continue;
             }
             // The mid-plane crossings. The first child crossed lies beyond
             // every mid-plane crossed before the node is entered; the ray
-            // then moves to the next child at each crossing inside
-            // `[enter, exit)`, in time order.
+            // moves to the next child at each crossing inside
+            // `[enter, exit)`. The children are generated from the last
+            // one back, so that the stack pops them nearest first.
             let tm: [f64; 3] = std::array::from_fn(|k| (n.mid[k] - o[k]) * inv[k]);
-            let mut child = (0..3).fold(0usize, |c, k| c | (((tm[k] < enter) as usize) << k));
+            let first = (0..3).fold(0usize, |c, k| c | (((tm[k] < enter) as usize) << k));
+            let crossed = (0..3).fold(0usize, |c, k| c | (((tm[k] >= enter && tm[k] < exit) as usize) << k));
             let mut axes = [0usize, 1, 2];
-            if tm[axes[0]] > tm[axes[1]] {
+            if tm[axes[0]] < tm[axes[1]] {
                 axes.swap(0, 1);
             }
-            if tm[axes[1]] > tm[axes[2]] {
+            if tm[axes[1]] < tm[axes[2]] {
                 axes.swap(1, 2);
             }
-            if tm[axes[0]] > tm[axes[1]] {
+            if tm[axes[0]] < tm[axes[1]] {
                 axes.swap(0, 1);
             }
-            let mut crossed = [(0usize, 0.0f64, 0.0f64); 4];
-            let mut count = 0;
-            let mut from = enter;
+            let mut child = first | crossed;
+            let mut until = exit;
             for &k in &axes {
-                if tm[k] >= enter && tm[k] < exit {
-                    crossed[count] = (child, from, tm[k]);
-                    count += 1;
-                    child |= 1 << k;
-                    from = tm[k];
+                if crossed >> k & 1 == 1 {
+                    let real = child ^ flip;
+                    if n.occupied >> real & 1 == 1 {
+                        stack.push(Pending { node: n.first_child + real as u32, enter: tm[k], exit: until });
+                    }
+                    child ^= 1 << k;
+                    until = tm[k];
                 }
             }
-            crossed[count] = (child, from, exit);
-            count += 1;
-            // Pushed far to near, so the nearest is visited first; empty
-            // children are not pushed at all.
-            for &(c, enter, exit) in crossed[..count].iter().rev() {
-                let real = c ^ flip;
-                if n.occupied >> real & 1 == 1 {
-                    stack[top] = Pending { node: n.first_child + real as u32, enter, exit };
-                    top += 1;
-                }
+            let real = first ^ flip;
+            if n.occupied >> real & 1 == 1 {
+                next = Some(Pending { node: n.first_child + real as u32, enter, exit: until });
             }
         }
     }
@@ -585,11 +623,13 @@ mod tests {
         let tree = Octree::build(&boxes, 8);
         assert_eq!(tree.len(), 1);
         let ray = BoxRay::new([-10.0, 0.1, 0.2], [1.0, 0.0, 0.0]);
-        let mut visits = 0;
-        tree.traverse(&ray, 0.0, f64::INFINITY, &mut Mailbox::default(), |_, _| {
-            visits += 1;
+        let mut visits = Vec::new();
+        tree.traverse(&ray, 0.0, f64::INFINITY, &mut Mailbox::default(), |i, _| {
+            visits.push(i);
             false
         });
-        assert_eq!(visits, 52);
+        // The fifty central boxes; the corner ones share the leaf but the
+        // ray passes beside their boxes.
+        assert_eq!(visits, (0..50).collect::<Vec<u32>>());
     }
 }

@@ -3,24 +3,26 @@
 //! than "max objects per leaf" (within a depth limit, and only while a split
 //! separates the objects, see [`Octree::build`]); an object overlapping
 //! several leaves is listed in each. Each node keeps the box around its
-//! objects within its cell. Unbounded objects are not in it (the world
-//! tests them separately).
+//! objects within its cell, each leaf entry its object's box. Unbounded
+//! objects are not in it (the world tests them separately).
 //!
 //! Traversal is the parametric algorithm of Revelles, Ureña and Lastra
 //! (2000, "An efficient parametric algorithm for octree traversal"): the
 //! ray's crossing times of a node's three mid-planes, together with the
-//! node's entry and exit times per axis, give the children the ray crosses
-//! in order, with no box test per child. The ray is mirrored so that every
-//! direction component is non-negative (the child index is flipped back by
-//! a mask), which leaves one rule for every ray. It runs iteratively over a
-//! fixed stack, nearer nodes first, and stops once the next node starts
-//! beyond the current `t_max`, so closest-hit queries stay ordered.
+//! node's entry and exit times, give the children the ray crosses in order,
+//! with no box test per child. The ray is mirrored so that every direction
+//! component is non-negative (the child index is flipped back by a mask),
+//! which leaves one rule for every ray. A node's interval is first clipped
+//! to its object box, so its children are only those the ray crosses
+//! there. It runs iteratively, nearer nodes first (the nearest child next,
+//! the others over a stack), and stops once the next node starts beyond the
+//! current `t_max`, so closest-hit queries stay ordered.
 //!
 //! An object listed in several leaves is handed to the caller once per ray
-//! (a [`Mailbox`] of per-object ray stamps): for closest hit a second test
-//! could not find anything new (the first one already searched the whole
-//! interval, and `t_max` only shrinks), and any-hit (shadow) queries must
-//! not attenuate twice.
+//! (a [`Mailbox`] of per-object ray stamps), and only if the ray crosses its
+//! box: for closest hit a second test could not find anything new (the
+//! first one already searched the whole interval, and `t_max` only
+//! shrinks), and any-hit (shadow) queries must not attenuate twice.
 
 use super::Real;
 use super::bvh::{Aabb, BoxRay, Node};
@@ -358,14 +360,18 @@ impl Octree {
             let first = (0..3).fold(0usize, |c, k| c | (((tm[k] < enter) as usize) << k));
             let crossed = (0..3).fold(0usize, |c, k| c | (((tm[k] >= enter && tm[k] < exit) as usize) << k));
             let mut axes = [0usize, 1, 2];
-            if tm[axes[0]] < tm[axes[1]] {
-                axes.swap(0, 1);
-            }
-            if tm[axes[1]] < tm[axes[2]] {
-                axes.swap(1, 2);
-            }
-            if tm[axes[0]] < tm[axes[1]] {
-                axes.swap(0, 1);
+            // The interval inside the object box mostly crosses one
+            // mid-plane or none; only two or three need sorting by time.
+            if crossed & crossed.wrapping_sub(1) != 0 {
+                if tm[axes[0]] < tm[axes[1]] {
+                    axes.swap(0, 1);
+                }
+                if tm[axes[1]] < tm[axes[2]] {
+                    axes.swap(1, 2);
+                }
+                if tm[axes[0]] < tm[axes[1]] {
+                    axes.swap(0, 1);
+                }
             }
             let mut child = first | crossed;
             let mut until = exit;

@@ -3,7 +3,7 @@
 //! than "max objects per leaf" (within a depth limit, and only while a split
 //! separates the objects, see [`Octree::build`]); an object overlapping
 //! several leaves is listed in each. Each node keeps the box around its
-//! objects within its cell, each leaf entry its object's box. Unbounded
+//! objects within its cell, and the tree every object's box. Unbounded
 //! objects are not in it (the world tests them separately).
 //!
 //! Traversal is the parametric algorithm of Revelles, Ureña and Lastra
@@ -81,20 +81,20 @@ impl OctNode {
     }
 }
 
-/// An object listed in a leaf, with its box rounded outwards to `f32`: the
-/// box test before the object's own spares the exact test (a division and
-/// a square root for a sphere) for most objects of a leaf the ray passes
-/// beside, and the leaf's list stays one run of memory.
+/// An object's box rounded outwards to `f32`: tested before the object
+/// itself, it spares the exact test (a division and a square root for a
+/// sphere) for most objects of a leaf the ray passes beside. Kept once per
+/// object, not per leaf entry: an object straddling many leaves would
+/// otherwise multiply it.
 #[derive(Clone, Debug, PartialEq)]
-struct Item {
-    object: u32,
+struct ObjectBox {
     min: [f32; 3],
     max: [f32; 3],
 }
 
-impl Item {
-    fn new(object: u32, b: &Aabb<f64>) -> Item {
-        Item { object, min: b.min.map(f32::from_f64_down), max: b.max.map(f32::from_f64_up) }
+impl ObjectBox {
+    fn new(b: &Aabb<f64>) -> ObjectBox {
+        ObjectBox { min: b.min.map(f32::from_f64_down), max: b.max.map(f32::from_f64_up) }
     }
 
     /// The BVH's conservative slab test ([`Node::hit`], which never misses
@@ -111,10 +111,10 @@ impl Item {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Octree {
     nodes: Vec<OctNode>,
-    /// Leaf contents, each leaf's contiguous.
-    items: Vec<Item>,
-    /// Number of input boxes (the size a [`Mailbox`] needs).
-    objects: usize,
+    /// Leaf contents (input indices), each leaf's contiguous.
+    items: Vec<u32>,
+    /// Per input object (the size a [`Mailbox`] needs).
+    boxes: Vec<ObjectBox>,
 }
 
 /// Per-thread state of octree queries: which objects the current query
@@ -182,7 +182,7 @@ impl Octree {
     /// octants: a node stays a leaf when splitting it would leave each
     /// octant, on average, with 7/8 or more of its objects.
     pub fn build(boxes: &[Aabb<f64>], max_per_leaf: usize) -> Octree {
-        let mut tree = Octree { objects: boxes.len(), ..Octree::default() };
+        let mut tree = Octree { boxes: boxes.iter().map(ObjectBox::new).collect(), ..Octree::default() };
         if boxes.is_empty() {
             return tree;
         }
@@ -235,7 +235,7 @@ impl Octree {
         let make_leaf = |tree: &mut Octree, items: Vec<u32>| {
             tree.nodes[node].start = tree.items.len() as u32;
             tree.nodes[node].len = items.len() as u32;
-            tree.items.extend(items.into_iter().map(|i| Item::new(i, &boxes[i as usize])));
+            tree.items.extend(items);
         };
         if items.len() <= max || depth >= MAX_DEPTH {
             return make_leaf(self, items);
@@ -299,7 +299,7 @@ impl Octree {
         if self.nodes.is_empty() {
             return;
         }
-        mailbox.begin(self.objects);
+        mailbox.begin(self.boxes.len());
         let Mailbox { stamps, current, stack } = mailbox;
         let current = *current;
         stack.clear();
@@ -337,14 +337,14 @@ impl Octree {
             // the object box: the children are only the ones the ray
             // crosses there, and theirs the parts of it inside them.
             if n.is_leaf() {
-                for item in &self.items[n.start as usize..(n.start + n.len) as usize] {
+                for &i in &self.items[n.start as usize..(n.start + n.len) as usize] {
                     // An object is stamped when first met whether or not the
                     // ray crosses its box: the test over `(t_min, t_max)`
                     // fails again in any later leaf, as `t_max` only shrinks.
-                    let stamp = &mut stamps[item.object as usize];
+                    let stamp = &mut stamps[i as usize];
                     if *stamp != current {
                         *stamp = current;
-                        if item.crossed_by(ray, t_min, t_max) && visit(item.object, &mut t_max) {
+                        if self.boxes[i as usize].crossed_by(ray, t_min, t_max) && visit(i, &mut t_max) {
                             return;
                         }
                     }

@@ -197,6 +197,184 @@ mod imp {
 
 pub use imp::F4;
 
+/// `N` lanes as the wide BVH's slab test uses them: the operations of
+/// [`F4`] with the same per-lane semantics, on `N` lanes.
+///
+/// Implemented by [`F4`] (4 lanes), [`F4x2`] (8 lanes as two halves, any
+/// CPU) and, on x86_64, [`F8`] (8 lanes in one AVX register, only for code
+/// compiled with AVX enabled).
+pub trait Lanes<const N: usize>: Copy + Sub<Output = Self> + Mul<Output = Self> {
+    fn load(a: &[f32; N]) -> Self;
+    fn splat(x: f32) -> Self;
+    fn to_array(self) -> [f32; N];
+    /// `self < o ? self : o`, lane by lane.
+    fn min(self, o: Self) -> Self;
+    /// `self > o ? self : o`, lane by lane.
+    fn max(self, o: Self) -> Self;
+    /// `self >= 0 ? a : b`, lane by lane.
+    fn select_non_negative(self, a: Self, b: Self) -> Self;
+    /// Bit `i` set where lane `i` of `self <= o`.
+    fn le_mask(self, o: Self) -> u32;
+}
+
+use std::ops::{Mul, Sub};
+
+impl Lanes<4> for F4 {
+    #[inline(always)]
+    fn load(a: &[f32; 4]) -> F4 {
+        F4::new(*a)
+    }
+    #[inline(always)]
+    fn splat(x: f32) -> F4 {
+        F4::splat(x)
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f32; 4] {
+        F4::to_array(self)
+    }
+    #[inline(always)]
+    fn min(self, o: F4) -> F4 {
+        F4::min(self, o)
+    }
+    #[inline(always)]
+    fn max(self, o: F4) -> F4 {
+        F4::max(self, o)
+    }
+    #[inline(always)]
+    fn select_non_negative(self, a: F4, b: F4) -> F4 {
+        F4::select_non_negative(self, a, b)
+    }
+    #[inline(always)]
+    fn le_mask(self, o: F4) -> u32 {
+        F4::le_mask(self, o)
+    }
+}
+
+/// Eight lanes as two [`F4`] halves (lanes 0-3, then 4-7): the 8-wide BVH
+/// on CPUs without AVX, with the same results as [`F8`].
+#[derive(Clone, Copy, Debug)]
+pub struct F4x2(F4, F4);
+
+impl Sub for F4x2 {
+    type Output = F4x2;
+    #[inline(always)]
+    fn sub(self, o: F4x2) -> F4x2 {
+        F4x2(self.0 - o.0, self.1 - o.1)
+    }
+}
+
+impl Mul for F4x2 {
+    type Output = F4x2;
+    #[inline(always)]
+    fn mul(self, o: F4x2) -> F4x2 {
+        F4x2(self.0 * o.0, self.1 * o.1)
+    }
+}
+
+impl Lanes<8> for F4x2 {
+    #[inline(always)]
+    fn load(a: &[f32; 8]) -> F4x2 {
+        F4x2(F4::new([a[0], a[1], a[2], a[3]]), F4::new([a[4], a[5], a[6], a[7]]))
+    }
+    #[inline(always)]
+    fn splat(x: f32) -> F4x2 {
+        F4x2(F4::splat(x), F4::splat(x))
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f32; 8] {
+        let (a, b) = (self.0.to_array(), self.1.to_array());
+        [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]]
+    }
+    #[inline(always)]
+    fn min(self, o: F4x2) -> F4x2 {
+        F4x2(self.0.min(o.0), self.1.min(o.1))
+    }
+    #[inline(always)]
+    fn max(self, o: F4x2) -> F4x2 {
+        F4x2(self.0.max(o.0), self.1.max(o.1))
+    }
+    #[inline(always)]
+    fn select_non_negative(self, a: F4x2, b: F4x2) -> F4x2 {
+        F4x2(self.0.select_non_negative(a.0, b.0), self.1.select_non_negative(a.1, b.1))
+    }
+    #[inline(always)]
+    fn le_mask(self, o: F4x2) -> u32 {
+        self.0.le_mask(o.0) | (self.1.le_mask(o.1) << 4)
+    }
+}
+
+/// Eight lanes in one AVX register.
+///
+/// Only for code compiled with AVX enabled (a function with
+/// `#[target_feature(enable = "avx2")]` that these `#[inline(always)]`
+/// methods are inlined into, entered only after
+/// `is_x86_feature_detected!("avx2")`): the methods use AVX instructions
+/// without checking for them. `polyhedron::Isa::Avx2` is that guarantee.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+#[repr(transparent)]
+pub struct F8(std::arch::x86_64::__m256);
+
+// SAFETY (every `unsafe` in the impls of `F8`): the intrinsics need AVX,
+// which every user of `F8` has checked for (see the type); none of them
+// touches memory except the unaligned load from a valid `&[f32; 8]`.
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use super::{F8, Lanes};
+    use std::arch::x86_64::*;
+
+    impl std::ops::Sub for F8 {
+        type Output = F8;
+        #[inline(always)]
+        fn sub(self, o: F8) -> F8 {
+            unsafe { F8(_mm256_sub_ps(self.0, o.0)) }
+        }
+    }
+
+    impl std::ops::Mul for F8 {
+        type Output = F8;
+        #[inline(always)]
+        fn mul(self, o: F8) -> F8 {
+            unsafe { F8(_mm256_mul_ps(self.0, o.0)) }
+        }
+    }
+
+    impl Lanes<8> for F8 {
+        #[inline(always)]
+        fn load(a: &[f32; 8]) -> F8 {
+            unsafe { F8(_mm256_loadu_ps(a.as_ptr())) }
+        }
+        #[inline(always)]
+        fn splat(x: f32) -> F8 {
+            unsafe { F8(_mm256_set1_ps(x)) }
+        }
+        #[inline(always)]
+        fn to_array(self) -> [f32; 8] {
+            // SAFETY: same size, and every bit pattern is valid for both.
+            unsafe { std::mem::transmute::<__m256, [f32; 8]>(self.0) }
+        }
+        #[inline(always)]
+        fn min(self, o: F8) -> F8 {
+            unsafe { F8(_mm256_min_ps(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn max(self, o: F8) -> F8 {
+            unsafe { F8(_mm256_max_ps(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn select_non_negative(self, a: F8, b: F8) -> F8 {
+            unsafe {
+                let m = _mm256_cmp_ps::<_CMP_GE_OQ>(self.0, _mm256_setzero_ps());
+                F8(_mm256_blendv_ps(b.0, a.0, m))
+            }
+        }
+        #[inline(always)]
+        fn le_mask(self, o: F8) -> u32 {
+            unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(self.0, o.0)) as u32 }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -221,5 +399,41 @@ mod tests {
         assert_eq!(a.lt(b).andnot(a.eq(b)).and(a.eq(b)).bits(), 0b1000);
         assert_eq!(((F4::splat(3.0) + F4::splat(1.0)) / F4::splat(2.0)).to_array(), [2.0; 4]);
         assert_eq!(((F4::splat(3.0) - F4::splat(1.0)) * F4::splat(2.0)).to_array(), [4.0; 4]);
+    }
+
+    /// Every operation of [`Lanes`] on `L`, as bit patterns of lanes.
+    fn lane_results<L: Lanes<8>>(a: [f32; 8], b: [f32; 8]) -> Vec<u32> {
+        let (a, b) = (L::load(&a), L::load(&b));
+        let mut out = Vec::new();
+        for v in [a - b, a * b, a.min(b), a.max(b), a.select_non_negative(b, a), L::splat(-0.0)] {
+            out.extend(v.to_array().map(f32::to_bits));
+        }
+        out.push(a.le_mask(b));
+        out
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn lane_results_avx(a: [f32; 8], b: [f32; 8]) -> Vec<u32> {
+        lane_results::<F8>(a, b)
+    }
+
+    #[test]
+    fn eight_lanes_agree_with_four_lanes_and_the_scalar_rules() {
+        let nan = f32::NAN;
+        let inf = f32::INFINITY;
+        let a = [1.0, nan, 3.0, -0.0, inf, -2.5, 0.0, 7.0];
+        let b = [2.0, 5.0, nan, 0.0, -inf, -2.5, -1.0, nan];
+        let halves = lane_results::<F4x2>(a, b);
+        // The halves are F4, whose scalar rules the test above checks; the
+        // mask here is spelled out: lanes 0, 3 and 5 hold `a <= b`...
+        assert_eq!(*halves.last().unwrap(), 0b0010_1001);
+        // ...and lane 6 of `min` is -1.0 (`0 < -1` is false).
+        assert_eq!(halves[16 + 6], (-1.0f32).to_bits());
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            assert_eq!(unsafe { lane_results_avx(a, b) }, halves);
+        }
     }
 }

@@ -1,12 +1,12 @@
-//! A 4-wide BVH collapsed from the binary SAH BVH, for `f32` meshes
-//! (Embree's BVH4; Wald et al. 2008, "Getting rid of packets"): one node
-//! holds the boxes of up to four children in SoA form, so one SIMD slab test
-//! decides all four, and a ray visits about half as many nodes as in the
-//! binary tree.
+//! Wide BVHs collapsed from the binary SAH BVH, for `f32` meshes: 4-wide
+//! (Embree's BVH4; Wald et al. 2008, "Getting rid of packets") and 8-wide
+//! (Embree's BVH8 on AVX machines). One node holds the boxes of up to `N`
+//! children in SoA form, so one SIMD slab test decides all of them, and a
+//! ray visits far fewer nodes than in the binary tree.
 //!
 //! Layout invariants:
 //! - the nodes live in one `Vec` in depth-first order, the root first; a
-//!   node is 128 bytes, aligned to 64 (two cache lines);
+//!   node is `32 N` bytes (128 or 256), aligned to 64 (whole cache lines);
 //! - a child is an interior node (`count == INTERIOR`, `index` a node) or a
 //!   leaf: a run `index .. index + count` of the caller's primitive storage.
 //!   The binary leaves are kept as they are; the caller maps each one to its
@@ -16,77 +16,88 @@
 //!   degenerate ray "hits" anyway (a NaN ray passes every slab test) visits
 //!   nothing;
 //! - the depth is at most the binary tree's, so the traversal stack (at most
-//!   three waiting children per level) has a fixed size.
+//!   `N - 1` waiting children per level) has a fixed size.
+//!
+//! The traversal is generic over the lane type ([`Lanes`]), so one tree is
+//! walked by SSE on any CPU and by AVX where the CPU has it, with the same
+//! decisions.
 
 use super::Real;
 use super::bvh::{Aabb, BoxRay, Bvh, STACK_SIZE};
-use super::simd::F4;
+use super::simd::Lanes;
 use std::mem::MaybeUninit;
 
 /// The `count` of a child that is an interior node.
 const INTERIOR: u32 = u32::MAX;
-/// Children waiting on the traversal stack: three per level at most.
-const WIDE_STACK: usize = 3 * STACK_SIZE;
 
-/// Four children.
+/// Up to `N` children.
 #[repr(C, align(64))]
 #[derive(Clone, Copy, Debug)]
-pub struct Node4 {
-    /// `bounds[0][axis]`: the four children's minima along `axis`;
+pub struct WideNode<const N: usize> {
+    /// `bounds[0][axis]`: the children's minima along `axis`;
     /// `bounds[1][axis]` their maxima (so the near plane is picked by the
     /// ray's direction sign, as in the scalar test).
-    bounds: [[F4; 3]; 2],
+    bounds: [[[f32; N]; 3]; 2],
     /// Interior: the child node. Leaf: its first primitive (leaf order).
-    index: [u32; 4],
+    index: [u32; N],
     /// [`INTERIOR`], or the leaf's primitive count (0 for an unused lane).
-    count: [u32; 4],
+    count: [u32; N],
 }
 
-/// The per-ray data of the 4-wide slab test.
+/// The per-ray data of the wide slab test.
 #[derive(Clone, Copy, Debug)]
-pub struct Ray4 {
-    o: [F4; 3],
-    inv_d: [F4; 3],
-    /// Per axis: index into `Node4::bounds` of the near plane.
+pub struct WideRay<L> {
+    o: [L; 3],
+    inv_d: [L; 3],
+    /// Per axis: index into `WideNode::bounds` of the near plane.
     near: [usize; 3],
 }
 
-impl Ray4 {
-    #[inline]
-    pub fn new(r: &BoxRay<f32>) -> Ray4 {
-        Ray4 {
-            o: r.o.map(F4::splat),
-            inv_d: r.inv_d.map(F4::splat),
+impl<L> WideRay<L> {
+    #[inline(always)]
+    pub fn new<const N: usize>(r: &BoxRay<f32>) -> WideRay<L>
+    where
+        L: Lanes<N>,
+    {
+        WideRay {
+            o: r.o.map(L::splat),
+            inv_d: r.inv_d.map(L::splat),
             near: [r.neg[0] & 1, r.neg[1] & 1, r.neg[2] & 1],
         }
     }
 }
 
-impl Node4 {
-    /// The slab test of [`super::Node::hit`] on four boxes at once (the
-    /// same operations in the same order, so the same decisions): a mask of
-    /// the children hit and their entry distances.
+impl<const N: usize> WideNode<N> {
+    /// The slab test of [`super::Node::hit`] on `N` boxes at once (the same
+    /// operations in the same order, so the same decisions): a mask of the
+    /// children hit and their entry distances.
     #[inline(always)]
-    fn hit(&self, r: &Ray4, t_min: F4, t_max: F4) -> (u32, F4) {
+    fn hit<L: Lanes<N>>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
         let b = &self.bounds;
-        let slab = |a: usize, side: usize| (b[side][a] - r.o[a]) * r.inv_d[a];
+        let slab = |a: usize, side: usize| (L::load(&b[side][a]) - r.o[a]) * r.inv_d[a];
         let (nx, ny, nz) = (r.near[0], r.near[1], r.near[2]);
         let near = slab(0, nx).max(slab(1, ny).max(slab(2, nz).max(t_min)));
         let far = slab(0, 1 - nx).min(slab(1, 1 - ny).min(slab(2, 1 - nz)));
         let widened = far.select_non_negative(
-            far * F4::splat(1.0 + f32::SLAB_SLACK),
-            far * F4::splat(1.0 - f32::SLAB_SLACK),
+            far * L::splat(1.0 + f32::SLAB_SLACK),
+            far * L::splat(1.0 - f32::SLAB_SLACK),
         );
         let far = widened.min(t_max);
         (near.le_mask(far), near)
     }
 }
 
-/// A 4-wide BVH over the primitives of a binary [`Bvh`].
+/// An `N`-wide BVH over the primitives of a binary [`Bvh`].
 #[derive(Clone, Debug, Default)]
-pub struct Bvh4 {
-    nodes: Vec<Node4>,
+pub struct WideBvh<const N: usize> {
+    nodes: Vec<WideNode<N>>,
 }
+
+/// Four children per node: traversed with [`super::simd::F4`].
+pub type Bvh4 = WideBvh<4>;
+/// Eight children per node: traversed with [`super::simd::F8`] (AVX) or
+/// [`super::simd::F4x2`].
+pub type Bvh8 = WideBvh<8>;
 
 /// A child during the collapse: a node of the binary tree.
 struct Child {
@@ -94,18 +105,18 @@ struct Child {
     half_area: f32,
 }
 
-impl Bvh4 {
+impl<const N: usize> WideBvh<N> {
     /// Collapses a binary tree: each wide node takes the binary node's two
     /// children, then repeatedly opens the interior child of largest area
-    /// (the one a ray is most likely to enter) until it has four.
+    /// (the one a ray is most likely to enter) until it has `N`.
     /// `leaf(first, count)` gives the run a binary leaf of primitives
     /// `first .. first + count` (leaf order) becomes.
-    pub fn collapse(bvh: &Bvh<f32>, leaf: impl Fn(u32, u32) -> (u32, u32)) -> Bvh4 {
-        let mut nodes = Vec::with_capacity(bvh.nodes.len() / 2 + 1);
+    pub fn collapse(bvh: &Bvh<f32>, leaf: impl Fn(u32, u32) -> (u32, u32)) -> WideBvh<N> {
+        let mut nodes = Vec::with_capacity(bvh.nodes.len() / (N - 1) + 1);
         if !bvh.nodes.is_empty() {
             collapse_into(bvh, 0, &leaf, &mut nodes);
         }
-        Bvh4 { nodes }
+        WideBvh { nodes }
     }
 
     /// The number of wide nodes (for tests and statistics).
@@ -119,9 +130,9 @@ impl Bvh4 {
 
     /// The depth of the deepest leaf (root node = 1).
     pub fn depth(&self) -> usize {
-        fn rec(nodes: &[Node4], i: usize) -> usize {
+        fn rec<const N: usize>(nodes: &[WideNode<N>], i: usize) -> usize {
             let n = &nodes[i];
-            1 + (0..4)
+            1 + (0..N)
                 .filter(|&k| n.count[k] == INTERIOR)
                 .map(|k| rec(nodes, n.index[k] as usize))
                 .max()
@@ -136,7 +147,7 @@ impl Bvh4 {
         let mut todo = if self.nodes.is_empty() { vec![] } else { vec![0usize] };
         while let Some(i) = todo.pop() {
             let n = &self.nodes[i];
-            for k in 0..4 {
+            for k in 0..N {
                 if n.count[k] == INTERIOR {
                     todo.push(n.index[k] as usize);
                 } else if n.count[k] > 0 {
@@ -149,43 +160,50 @@ impl Bvh4 {
 
     /// Visits the leaves the ray may hit in `(t_min, t_max)`, nearest entry
     /// first, skipping waiting children whose entry lies beyond the current
-    /// `t_max`. `leaf(first, end, &mut t_max)` tests primitives
-    /// `first..end` in leaf order, may shrink `t_max` (closest hit) and
-    /// returns `true` to stop.
-    #[inline]
-    pub fn traverse<F>(&self, ray: &BoxRay<f32>, t_min: f32, t_max: f32, leaf: F)
+    /// `t_max`, with box tests in lanes `L`. `leaf(first, end, &mut t_max)`
+    /// tests primitives `first..end` in leaf order, may shrink `t_max`
+    /// (closest hit) and returns `true` to stop.
+    #[inline(always)]
+    pub fn traverse<L: Lanes<N>, F>(&self, ray: &BoxRay<f32>, t_min: f32, t_max: f32, leaf: F)
     where
         F: FnMut(usize, usize, &mut f32) -> bool,
     {
-        self.walk::<true, F>(ray, t_min, t_max, leaf)
+        self.walk::<L, true, F>(ray, t_min, t_max, leaf)
     }
 
-    /// [`Bvh4::traverse`] without sorting the children of a node by
+    /// [`WideBvh::traverse`] without sorting the children of a node by
     /// distance: for queries that want every hit or any hit, where the
     /// order does not matter (shadow rays, crossing lists).
-    #[inline]
-    pub fn traverse_any<F>(&self, ray: &BoxRay<f32>, t_min: f32, t_max: f32, leaf: F)
+    #[inline(always)]
+    pub fn traverse_any<L: Lanes<N>, F>(&self, ray: &BoxRay<f32>, t_min: f32, t_max: f32, leaf: F)
     where
         F: FnMut(usize, usize, &mut f32) -> bool,
     {
-        self.walk::<false, F>(ray, t_min, t_max, leaf)
+        self.walk::<L, false, F>(ray, t_min, t_max, leaf)
     }
 
     #[inline(always)]
-    fn walk<const ORDERED: bool, F>(&self, ray: &BoxRay<f32>, t_min: f32, mut t_max: f32, mut leaf: F)
-    where
+    fn walk<L: Lanes<N>, const ORDERED: bool, F>(
+        &self,
+        ray: &BoxRay<f32>,
+        t_min: f32,
+        mut t_max: f32,
+        mut leaf: F,
+    ) where
         F: FnMut(usize, usize, &mut f32) -> bool,
     {
+        const { assert!(N <= 8, "the stack holds 7 waiting children per level") };
         if self.nodes.is_empty() {
             return;
         }
-        let r = Ray4::new(ray);
-        let t_min4 = F4::splat(t_min);
+        let r = WideRay::<L>::new(ray);
+        let t_min_lanes = L::splat(t_min);
         // Entries are written before they are read (below `sp`), so the
-        // stack needs no initialisation: zeroing 4.6 kB per ray would cost
-        // a noticeable part of a primary ray.
-        let mut stack: [MaybeUninit<(f32, u32, u32)>; WIDE_STACK] =
-            [const { MaybeUninit::uninit() }; WIDE_STACK];
+        // stack needs no initialisation: zeroing several kB per ray would
+        // cost a noticeable part of a primary ray. `N - 1` children wait
+        // per level at most; the size is a bound for both widths.
+        let mut stack: [MaybeUninit<(f32, u32, u32)>; 7 * STACK_SIZE] =
+            [const { MaybeUninit::uninit() }; 7 * STACK_SIZE];
         let mut sp = 0usize;
         let (mut index, mut count) = (0u32, INTERIOR);
         loop {
@@ -198,7 +216,7 @@ impl Bvh4 {
                 // SAFETY: `collapse_into` writes only indices of nodes it
                 // pushed, and the root exists (checked above).
                 let node = unsafe { self.nodes.get_unchecked(index as usize) };
-                let (mask, near) = node.hit(&r, t_min4, F4::splat(t_max));
+                let (mask, near) = node.hit(&r, t_min_lanes, L::splat(t_max));
                 // `mask` without its lowest lane: zero when at most one
                 // child is hit, a power of two when exactly two are.
                 let rest = mask & mask.wrapping_sub(1);
@@ -232,13 +250,14 @@ impl Bvh4 {
                 } else {
                     let near = near.to_array();
                     // The hit children, sorted by entry distance, farthest
-                    // first (at most four: insertion sort), straight onto
+                    // first (insertion sort of at most `N`), straight onto
                     // the stack; the nearest is then taken off the top.
                     let base = sp;
-                    for (k, &entry) in near.iter().enumerate() {
-                        if mask & (1 << k) == 0 {
-                            continue;
-                        }
+                    let mut lanes = mask;
+                    while lanes != 0 {
+                        let k = lanes.trailing_zeros() as usize;
+                        lanes &= lanes - 1;
+                        let entry = near[k];
                         let mut j = sp;
                         // SAFETY: slots `base..sp` were written in this loop.
                         while j > base && unsafe { stack[j - 1].assume_init() }.0 < entry {
@@ -273,22 +292,22 @@ impl Bvh4 {
 
 /// Appends the wide node for binary node `root` (interior or, for a tree
 /// that is a single leaf, a leaf) and its subtree; returns its index.
-fn collapse_into(
+fn collapse_into<const N: usize>(
     bvh: &Bvh<f32>,
     root: usize,
     leaf: &impl Fn(u32, u32) -> (u32, u32),
-    out: &mut Vec<Node4>,
+    out: &mut Vec<WideNode<N>>,
 ) -> u32 {
     let nodes = &bvh.nodes;
     let child = |node: usize| Child { node, half_area: nodes[node].aabb().half_area() };
-    let mut children = [child(root), child(root), child(root), child(root)];
+    let mut children: [Child; N] = std::array::from_fn(|_| child(root));
     let mut len = 1;
     if nodes[root].count == 0 {
         children[0] = child(root + 1);
         children[1] = child(nodes[root].offset as usize);
         len = 2;
     }
-    while len < 4 {
+    while len < N {
         let open =
             (0..len).filter(|&k| nodes[children[k].node].count == 0).fold(None, |best: Option<usize>, k| {
                 match best {
@@ -307,15 +326,11 @@ fn collapse_into(
         len += 1;
     }
     let me = out.len();
-    out.push(Node4 {
-        bounds: [[F4::splat(f32::INFINITY); 3], [F4::splat(f32::NEG_INFINITY); 3]],
-        index: [0; 4],
-        count: [0; 4],
-    });
-    let mut min = [[f32::INFINITY; 4]; 3];
-    let mut max = [[f32::NEG_INFINITY; 4]; 3];
-    let mut index = [0u32; 4];
-    let mut count = [0u32; 4];
+    let mut min = [[f32::INFINITY; N]; 3];
+    let mut max = [[f32::NEG_INFINITY; N]; 3];
+    out.push(WideNode { bounds: [min, max], index: [0; N], count: [0; N] });
+    let mut index = [0u32; N];
+    let mut count = [0u32; N];
     for (k, c) in children[..len].iter().enumerate() {
         let n = &nodes[c.node];
         let b: Aabb<f32> = n.aabb();
@@ -329,23 +344,23 @@ fn collapse_into(
             (index[k], count[k]) = (collapse_into(bvh, c.node, leaf, out), INTERIOR);
         }
     }
-    out[me] = Node4 { bounds: [min.map(F4::new), max.map(F4::new)], index, count };
+    out[me] = WideNode { bounds: [min, max], index, count };
     me as u32
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::simd::{F4, F4x2};
     use super::*;
 
     fn boxes(n: usize, seed: u64) -> Vec<Aabb<f32>> {
         super::super::bvh::tests::scattered_boxes(n, seed, 0.3)
     }
 
-    #[test]
-    fn every_primitive_is_in_exactly_one_leaf() {
+    fn every_primitive_in_exactly_one_leaf<const N: usize>() {
         for n in [1, 3, 5, 9, 100, 20_000] {
             let bvh = Bvh::build(&boxes(n, 7));
-            let wide = Bvh4::collapse(&bvh, |first, count| (first, count));
+            let wide = WideBvh::<N>::collapse(&bvh, |first, count| (first, count));
             let mut seen = vec![0u32; n];
             for (first, count) in wide.leaves() {
                 for s in &mut seen[first..first + count] {
@@ -359,10 +374,15 @@ mod tests {
     }
 
     #[test]
-    fn traversal_reaches_the_same_boxes_as_the_binary_tree() {
-        let input = boxes(5000, 99);
-        let bvh = Bvh::build(&input);
-        let wide = Bvh4::collapse(&bvh, |first, count| (first, count));
+    fn every_primitive_is_in_exactly_one_leaf() {
+        every_primitive_in_exactly_one_leaf::<4>();
+        every_primitive_in_exactly_one_leaf::<8>();
+    }
+
+    /// The primitives of every leaf that `walk` visits, sorted.
+    type Walk<'a> = &'a dyn Fn(&BoxRay<f32>) -> Vec<usize>;
+
+    fn reaches_the_same_boxes_as_the_binary_tree(bvh: &Bvh<f32>, walks: &[Walk]) {
         let mut s = 5u64;
         let mut next = || {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -378,32 +398,74 @@ mod tests {
                 binary.extend(first..end);
                 false
             });
-            let mut four = Vec::new();
-            wide.traverse(&ray, 0.0, f32::INFINITY, |first, end, _| {
-                four.extend(first..end);
-                false
-            });
             binary.sort();
-            four.sort();
-            assert_eq!(binary, four);
-            found += four.len();
+            for walk in walks {
+                assert_eq!(binary, walk(&ray));
+            }
+            found += binary.len();
         }
         assert!(found > 100, "{found}");
     }
 
+    fn visited<const N: usize, L: Lanes<N>>(
+        wide: &WideBvh<N>,
+        ray: &BoxRay<f32>,
+        ordered: bool,
+    ) -> Vec<usize> {
+        let mut out = Vec::new();
+        let leaf = |first, end, _: &mut f32| {
+            out.extend(first..end);
+            false
+        };
+        if ordered {
+            wide.traverse::<L, _>(ray, 0.0, f32::INFINITY, leaf);
+        } else {
+            wide.traverse_any::<L, _>(ray, 0.0, f32::INFINITY, leaf);
+        }
+        out.sort();
+        out
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn visited_avx(wide: &Bvh8, ray: &BoxRay<f32>, ordered: bool) -> Vec<usize> {
+        visited::<8, super::super::simd::F8>(wide, ray, ordered)
+    }
+
+    #[test]
+    fn traversal_reaches_the_same_boxes_as_the_binary_tree() {
+        let input = boxes(5000, 99);
+        let bvh = Bvh::build(&input);
+        let four = Bvh4::collapse(&bvh, |first, count| (first, count));
+        let eight = Bvh8::collapse(&bvh, |first, count| (first, count));
+        let mut walks: Vec<Walk> = Vec::new();
+        let w4 = |r: &BoxRay<f32>| visited::<4, F4>(&four, r, true);
+        let w4_any = |r: &BoxRay<f32>| visited::<4, F4>(&four, r, false);
+        let w8 = |r: &BoxRay<f32>| visited::<8, F4x2>(&eight, r, true);
+        let w8_any = |r: &BoxRay<f32>| visited::<8, F4x2>(&eight, r, false);
+        walks.extend([&w4 as Walk, &w4_any, &w8, &w8_any]);
+        #[cfg(target_arch = "x86_64")]
+        let (avx, avx_any);
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            avx = |r: &BoxRay<f32>| unsafe { visited_avx(&eight, r, true) };
+            avx_any = |r: &BoxRay<f32>| unsafe { visited_avx(&eight, r, false) };
+            walks.extend([&avx as Walk, &avx_any]);
+        }
+        reaches_the_same_boxes_as_the_binary_tree(&bvh, &walks);
+    }
+
     #[test]
     fn a_nan_ray_visits_no_unused_lane() {
-        // Three boxes: the root has an unused lane.
+        // Three boxes: the root has unused lanes in both widths.
         let input = boxes(3, 1);
         let bvh = Bvh::build(&input);
-        let wide = Bvh4::collapse(&bvh, |first, count| (first, count));
         let ray = BoxRay::new([f32::NAN; 3], [f32::NAN; 3]);
-        let mut visited = 0;
-        wide.traverse(&ray, 0.0, f32::INFINITY, |first, end, _| {
-            assert!(end <= input.len() && first <= end);
-            visited += end - first;
-            false
-        });
-        assert!(visited <= input.len());
+        let four = Bvh4::collapse(&bvh, |first, count| (first, count));
+        let eight = Bvh8::collapse(&bvh, |first, count| (first, count));
+        for got in [visited::<4, F4>(&four, &ray, true), visited::<8, F4x2>(&eight, &ray, true)] {
+            assert!(got.len() <= input.len() && got.iter().all(|&i| i < input.len()), "{got:?}");
+        }
     }
 }

@@ -9,8 +9,9 @@
 //! `f64` on the triangle's plane (see [`Mesh::refine`]).
 
 use super::triangle::{self, Tri4, WoopRay, WoopRay4};
-use crate::render::accel::simd::F4;
-use crate::render::accel::{Aabb, BoxRay, Bvh, Bvh4, Real};
+use crate::render::accel::simd::{F4, F4x2, Lanes};
+use crate::render::accel::wide::Bvh8;
+use crate::render::accel::{Aabb, BoxRay, Bvh, Real};
 use crate::scene::Polyhedron;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -18,9 +19,9 @@ use rayon::prelude::*;
 /// A polyhedron ready for rendering.
 #[derive(Clone, Debug)]
 pub struct Mesh {
-    /// The 4-wide tree collapsed from the binary SAH tree (whose leaf order
+    /// The 8-wide tree collapsed from the binary SAH tree (whose leaf order
     /// `tris` follows).
-    pub bvh: Bvh4,
+    pub bvh: Bvh8,
     /// Triangles in leaf order, four to a pack; each binary leaf starts a
     /// new pack (unused lanes never hit).
     pub packs: Vec<Tri4>,
@@ -37,8 +38,10 @@ pub struct Mesh {
 /// time with AVX2 enabled and picked at run time: the same source and the
 /// same operations in the same order (no FMA: AVX2 does not imply it, and
 /// Rust never contracts `a * b + c` by itself), so both give the same hits
-/// bit for bit; the AVX2 build gets three-operand VEX encodings (fewer
-/// register copies) and wider scalar-to-vector moves.
+/// bit for bit. The AVX2 build tests the eight boxes of a node in one
+/// 256-bit register ([`crate::render::accel::simd::F8`]; the baseline in
+/// two SSE halves) and gets three-operand VEX encodings (fewer register
+/// copies) everywhere.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
     Baseline,
@@ -162,7 +165,7 @@ impl Mesh {
                     })
                     .collect::<Vec<Tri4>>()
             },
-            || Bvh4::collapse(&bvh, |first, count| (first_pack[first as usize], count.div_ceil(4))),
+            || Bvh8::collapse(&bvh, |first, count| (first_pack[first as usize], count.div_ceil(4))),
         );
         Mesh { bvh, packs, triangles: tris.len(), bounds, isa: Isa::detect() }
     }
@@ -209,7 +212,7 @@ impl Mesh {
         hit: impl FnMut(f32, u32, &mut f32) -> bool,
     ) {
         match self.isa {
-            Isa::Baseline => self.candidates::<ORDERED>(o, d, t_min, t_max, hit),
+            Isa::Baseline => self.candidates::<F4x2, ORDERED>(o, d, t_min, t_max, hit),
             // SAFETY: `Isa::Avx2` is only chosen where the CPU has AVX2.
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => unsafe { self.candidates_avx2::<ORDERED>(o, d, t_min, t_max, hit) },
@@ -228,11 +231,12 @@ impl Mesh {
         t_max: f64,
         hit: impl FnMut(f32, u32, &mut f32) -> bool,
     ) {
-        self.candidates::<ORDERED>(o, d, t_min, t_max, hit)
+        self.candidates::<crate::render::accel::simd::F8, ORDERED>(o, d, t_min, t_max, hit)
     }
 
+    /// The traversal, with the 8-wide box tests in lanes `L`.
     #[inline(always)]
-    fn candidates<const ORDERED: bool>(
+    fn candidates<L: Lanes<8>, const ORDERED: bool>(
         &self,
         o: DVec3,
         d: DVec3,
@@ -278,9 +282,9 @@ impl Mesh {
         };
         let t_max = f32::from_f64_up(t_max);
         if ORDERED {
-            self.bvh.traverse(&r.boxes, t_min, t_max, visit);
+            self.bvh.traverse::<L, _>(&r.boxes, t_min, t_max, visit);
         } else {
-            self.bvh.traverse_any(&r.boxes, t_min, t_max, visit);
+            self.bvh.traverse_any::<L, _>(&r.boxes, t_min, t_max, visit);
         }
     }
 

@@ -1,9 +1,9 @@
 //! Acceleration structures: one flat SAH BVH, generic over the scalar type,
-//! and its 4-wide form for meshes.
+//! and its wide forms for meshes.
 //!
 //! The same builder serves two users:
 //! - every polyhedron gets a `Bvh<f32>` over its triangles, collapsed into
-//!   a 4-wide [`Bvh4`] (SIMD box tests, [`simd::F4`]); its triangles are
+//!   an 8-wide [`wide::Bvh8`] (SIMD box tests, [`simd::Lanes`]); its triangles are
 //!   stored in leaf order, four to a pack, so a leaf reads contiguous memory;
 //! - the scene gets a `Bvh<f64>` over the world bounds of its bounded
 //!   objects (unbounded planes and quadrics are kept in a plain list beside

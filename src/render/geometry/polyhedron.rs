@@ -307,8 +307,9 @@ impl Mesh {
     /// spawned ray needs to cover only the rounding of the next ray's
     /// origin to `f32`.
     pub fn refine(&self, tri: u32, p: DVec3) -> DVec3 {
-        let [a, _, _] = self.vertices(tri);
-        let n = self.normal(tri);
+        // The normal of [`Mesh::normal`], from one fetch of the vertices.
+        let [a, b, c] = self.vertices(tri);
+        let n = (b - a).cross(c - a);
         let nn = n.length_squared();
         if nn > 0.0 { p - n * ((p - a).dot(n) / nn) } else { p }
     }

@@ -464,7 +464,13 @@ mod tests {
         let ray = BoxRay::new([f32::NAN; 3], [f32::NAN; 3]);
         let four = Bvh4::collapse(&bvh, |first, count| (first, count));
         let eight = Bvh8::collapse(&bvh, |first, count| (first, count));
-        for got in [visited::<4, F4>(&four, &ray, true), visited::<8, F4x2>(&eight, &ray, true)] {
+        let mut walks = vec![visited::<4, F4>(&four, &ray, true), visited::<8, F4x2>(&eight, &ray, true)];
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            walks.push(unsafe { visited_avx(&eight, &ray, true) });
+        }
+        for got in walks {
             assert!(got.len() <= input.len() && got.iter().all(|&i| i < input.len()), "{got:?}");
         }
     }

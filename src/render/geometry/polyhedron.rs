@@ -440,7 +440,12 @@ mod tests {
     #[test]
     fn every_triangle_is_reachable() {
         let p = soup(2000);
-        let m = Mesh::new(&p);
+        for m in every_isa(Mesh::new(&p)) {
+            every_triangle_reachable(&p, &m);
+        }
+    }
+
+    fn every_triangle_reachable(p: &Polyhedron, m: &Mesh) {
         for face in &p.faces {
             let v = face.map(|i| p.vertices[i as usize]);
             let target = (v[0] + v[1] + v[2]) / 3.0;

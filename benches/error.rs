@@ -43,7 +43,8 @@ the scene says; n = 1 is AA off on both. t = 0 refines every pixel whose first s
 neighbour's at all; on the Whitted scene, the showcase and the 10,000 spheres each n > 1 also runs at \
 t = 0.03, 0.1 and 0.3 (POV-Ray's default) on both, the same numbers for both (ours compares the largest \
 channel difference of a pixel's first sample and its eight neighbours' in linear units, POV-Ray the summed \
-channel difference of neighbouring samples), and each renderer's curve is the Pareto front of all its points. *Lens samples*: ours `--lens-samples`, POV-Ray `blur_samples` (at least 2). *Shadow samples*: \
+channel difference of neighbouring samples), and each renderer's curve is the Pareto front of all its points (its lower convex hull in log-log, so that no \
+measured point can raise a curve). *Lens samples*: ours `--lens-samples`, POV-Ray `blur_samples` (at least 2). *Shadow samples*: \
 ours `--shadow-samples`, POV-Ray a circular `n x n` area light, n = ceil(sqrt(samples)) >= 2. *Gloss \
 samples*: ours `--gloss-samples`; POV-Ray has no glossy reflection, so the export is sharp and rendered once. \
 Effect scenes keep one pixel sample on both. Each renderer's reference is its own render at a far higher \
@@ -403,6 +404,14 @@ fn smoke_checks(results: &[SceneResult]) -> Result<(), String> {
     let front = pareto_front(&[(2.0, 0.2), (1.0, 0.1), (3.0, 0.05), (4.0, 0.05)]);
     if front != [(1.0, 0.1), (3.0, 0.05)] {
         return Err(format!("Pareto front is off: {front:?}"));
+    }
+    // On t = e^-2, a point barely better than a 4x cheaper one and one
+    // above the line, both on the Pareto front, leave the curve as it was.
+    let bent = [(100.0, 0.1), (400.0, 0.0999), (3000.0, 0.03), (10000.0, 0.01)];
+    let hull = convex_front(&bent);
+    let t = time_to_reach(&bent, 0.02).unwrap_or(f64::NAN);
+    if hull != [(100.0, 0.1), (10000.0, 0.01)] || (t / 2500.0 - 1.0).abs() > 1e-9 {
+        return Err(format!("convex front is off: {hull:?}, {t} at 0.02 (want 2500)"));
     }
     for result in results {
         for curve in std::iter::once(&result.ours).chain(&result.povray) {
@@ -817,12 +826,33 @@ fn pareto_front(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     front
 }
 
+/// The Pareto front's lower convex hull in log-log: the points that no
+/// log-log interpolation between two other points beats. Interpolating on
+/// the front itself would let a measured point raise the curve (a setting
+/// barely more accurate than a much cheaper one bends the line between its
+/// neighbours upwards); on the hull another point can only lower it.
+fn convex_front(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut hull: Vec<(f64, f64)> = Vec::new();
+    for p in pareto_front(points) {
+        while let [.., a, b] = hull[..] {
+            // Drop b when it lies on or above the segment a-p (log-log).
+            let (ax, ay, bx, by, px, py) = (a.0.ln(), a.1.ln(), b.0.ln(), b.1.ln(), p.0.ln(), p.1.ln());
+            if (bx - ax) * (py - ay) - (by - ay) * (px - ax) <= 0.0 {
+                hull.pop();
+            } else {
+                break;
+            }
+        }
+        hull.push(p);
+    }
+    hull
+}
+
 /// The least time at which a curve reaches `error` or less: the curve's
-/// Pareto front (points sorted by time, each kept only if it beats every
-/// faster one), interpolated linearly in log-log. `None` below the lowest
-/// error it reached.
+/// front ([`convex_front`]), interpolated linearly in log-log. `None` below
+/// the lowest error it reached.
 fn time_to_reach(points: &[(f64, f64)], error: f64) -> Option<f64> {
-    let front = pareto_front(points);
+    let front = convex_front(points);
     let first = front.first()?;
     if error >= first.1 {
         return Some(first.0);
@@ -1174,12 +1204,12 @@ fn plot_panel<DB: DrawingBackend>(
         };
         let wall: Vec<(f64, f64)> = curve.points.iter().map(|p| (p.wall, p.rmse)).collect();
         let trace: Vec<(f64, f64)> = curve.points.iter().map(|p| (p.trace.max(t_min), p.rmse)).collect();
-        // Lines follow each curve's Pareto front (the points the
+        // Lines follow each curve's convex front (the points the
         // comparison interpolates); the dots are every setting measured.
-        chart.draw_series(LineSeries::new(pareto_front(&wall), color.stroke_width(2)))?;
+        chart.draw_series(LineSeries::new(convex_front(&wall), color.stroke_width(2)))?;
         chart.draw_series(wall.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
         chart.draw_series(DashedLineSeries::new(
-            pareto_front(&trace),
+            convex_front(&trace),
             6,
             4,
             color.mix(0.6).stroke_width(1),

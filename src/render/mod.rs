@@ -478,11 +478,18 @@ pub fn trace_image(
             }
             sum / (m * m) as f64
         };
+    let pixel_index = |i: u32, j: u32| j as u64 * w as u64 + i as u64;
+    // The sample at the centre of pixel (i, j), with sample index `index`.
+    let centre_sample =
+        |i: u32, j: u32, index: u64, scratch: &mut world::Scratch, counters: &mut Counters| {
+            let (s, t) = ((i as f64 + 0.5) / w as f64, (j as f64 + 0.5) / h as f64);
+            sample_window(s, t, pixel_index(i, j), index, scratch, counters)
+        };
     // Sample of stratum (a, b) of pixel (i, j): its centre, or one random
     // point in it.
     let stratum_sample =
         |i: u32, j: u32, (a, b): (u32, u32), scratch: &mut world::Scratch, counters: &mut Counters| {
-            let pixel = j as u64 * w as u64 + i as u64;
+            let pixel = pixel_index(i, j);
             let (da, db) = if aa.jitter {
                 let mut rng = sampling::Rng::new(settings.seed, pixel, (b * n + a) as u64);
                 (rng.next_f64(), rng.next_f64())
@@ -504,9 +511,7 @@ pub fn trace_image(
     };
     if n == 1 {
         let counters = parallel::map_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
-            let pixel = j as u64 * w as u64 + i as u64;
-            let (s, t) = ((i as f64 + 0.5) / w as f64, (j as f64 + 0.5) / h as f64);
-            finish(sample_window(s, t, pixel, 0, scratch, counters), counters)
+            finish(centre_sample(i, j, 0, scratch, counters), counters)
         });
         return (image, counters, start.elapsed());
     }
@@ -525,15 +530,11 @@ pub fn trace_image(
             (n % 2 == 1).then_some((n / 2, n / 2))
         }
     };
-    let probe = |i: u32, j: u32, scratch: &mut world::Scratch, counters: &mut Counters| {
-        let pixel = j as u64 * w as u64 + i as u64;
-        match probe_stratum(pixel) {
-            Some(ab) => stratum_sample(i, j, ab, scratch, counters),
-            None => {
-                let (s, t) = ((i as f64 + 0.5) / w as f64, (j as f64 + 0.5) / h as f64);
-                sample_window(s, t, pixel, (n * n) as u64, scratch, counters)
-            }
-        }
+    let probe = |i: u32, j: u32, scratch: &mut world::Scratch, counters: &mut Counters| match probe_stratum(
+        pixel_index(i, j),
+    ) {
+        Some(ab) => stratum_sample(i, j, ab, scratch, counters),
+        None => centre_sample(i, j, (n * n) as u64, scratch, counters),
     };
     // The mean of all n x n strata, given the probe where it is one of them.
     let all_strata = |i: u32,
@@ -554,8 +555,8 @@ pub fn trace_image(
     };
     let counters = if aa.mode == AaMode::Full {
         parallel::map_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
-            let probed = probe_stratum(j as u64 * w as u64 + i as u64)
-                .map(|ab| (ab, stratum_sample(i, j, ab, scratch, counters)));
+            let probed =
+                probe_stratum(pixel_index(i, j)).map(|ab| (ab, stratum_sample(i, j, ab, scratch, counters)));
             finish(all_strata(i, j, probed, scratch, counters), counters)
         })
     } else {
@@ -571,7 +572,7 @@ pub fn trace_image(
             if !probes.needs_strata(i, j, aa.threshold) {
                 return finish(p, counters);
             }
-            let probed = probe_stratum(j as u64 * w as u64 + i as u64).map(|ab| (ab, p));
+            let probed = probe_stratum(pixel_index(i, j)).map(|ab| (ab, p));
             finish(all_strata(i, j, probed, scratch, counters), counters)
         });
         first + second

@@ -22,36 +22,28 @@ pub enum Inside {
     After(f64),
 }
 
-/// The polynomial along the ray.
+/// The polynomial along the ray. The sums are grouped as balanced trees
+/// rather than left to right, so their additions do not wait on one
+/// another in one long chain (the latency of this test was a measured
+/// share of the showcase's time).
 #[inline]
 pub fn coefficients(q: &[f64; 10], o: DVec3, d: DVec3) -> (f64, f64, f64) {
     let [qa, qb, qc, qd, qe, qf, qg, qh, qi, _] = *q;
-    let a =
-        qa * d.x * d.x + qb * d.y * d.y + qc * d.z * d.z + qd * d.x * d.y + qe * d.x * d.z + qf * d.y * d.z;
-    let b = 2.0 * (qa * o.x * d.x + qb * o.y * d.y + qc * o.z * d.z)
-        + qd * (o.x * d.y + o.y * d.x)
-        + qe * (o.x * d.z + o.z * d.x)
-        + qf * (o.y * d.z + o.z * d.y)
-        + qg * d.x
-        + qh * d.y
-        + qi * d.z;
+    let a = (qa * d.x * d.x + qb * d.y * d.y)
+        + (qc * d.z * d.z + qd * d.x * d.y)
+        + (qe * d.x * d.z + qf * d.y * d.z);
+    let b = (2.0 * ((qa * o.x * d.x + qb * o.y * d.y) + qc * o.z * d.z) + qd * (o.x * d.y + o.y * d.x))
+        + ((qe * (o.x * d.z + o.z * d.x) + qf * (o.y * d.z + o.z * d.y))
+            + ((qg * d.x + qh * d.y) + qi * d.z));
     (a, b, value(q, o))
 }
 
-/// The left-hand side at a point.
+/// The left-hand side at a point (summed as a balanced tree, as above).
 #[inline]
 pub fn value(q: &[f64; 10], p: DVec3) -> f64 {
     let [qa, qb, qc, qd, qe, qf, qg, qh, qi, qj] = *q;
-    qa * p.x * p.x
-        + qb * p.y * p.y
-        + qc * p.z * p.z
-        + qd * p.x * p.y
-        + qe * p.x * p.z
-        + qf * p.y * p.z
-        + qg * p.x
-        + qh * p.y
-        + qi * p.z
-        + qj
+    ((qa * p.x * p.x + qb * p.y * p.y) + (qc * p.z * p.z + qd * p.x * p.y))
+        + ((qe * p.x * p.z + qf * p.y * p.z) + ((qg * p.x + qh * p.y) + (qi * p.z + qj)))
 }
 
 /// The gradient (the outward normal, not normalised).

@@ -35,6 +35,13 @@ impl Rng {
         mix64(self.state)
     }
 
+    /// Uniform in `[0, 1)` with 24 random bits: every value is exact in
+    /// `f32` (test cases for the `f32` mesh code).
+    #[inline]
+    pub fn next_f32(&mut self) -> f32 {
+        (self.next_u64() >> 40) as f32 * (1.0 / (1u32 << 24) as f32)
+    }
+
     /// Uniform in `[0, 1)` with 53 random bits.
     #[inline]
     pub fn next_f64(&mut self) -> f64 {

@@ -501,11 +501,8 @@ pub(super) mod tests {
     /// A deterministic scatter of `n` cubes in [0, 10]^3, half-sizes in
     /// [0.01, 0.01 + max_half) (shared with the wide BVH's tests).
     pub(in crate::render::accel) fn scattered_boxes(n: usize, seed: u64, max_half: f32) -> Vec<Aabb<f32>> {
-        let mut s = seed;
-        let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 40) as f32) / (1u64 << 24) as f32
-        };
+        let mut rng = crate::render::sampling::Rng::new(seed, 0, 0);
+        let mut next = || rng.next_f32();
         (0..n)
             .map(|_| {
                 let c = [next() * 10.0, next() * 10.0, next() * 10.0];

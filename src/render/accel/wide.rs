@@ -383,11 +383,8 @@ mod tests {
     type Walk<'a> = &'a dyn Fn(&BoxRay<f32>) -> Vec<usize>;
 
     fn reaches_the_same_boxes_as_the_binary_tree(bvh: &Bvh<f32>, walks: &[Walk]) {
-        let mut s = 5u64;
-        let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 40) as f32) / (1u64 << 24) as f32 - 0.5
-        };
+        let mut rng = crate::render::sampling::Rng::new(5, 0, 0);
+        let mut next = || rng.next_f32() - 0.5;
         let mut found = 0;
         for _ in 0..200 {
             let o = [5.0 + 20.0 * next(), 5.0 + 20.0 * next(), 5.0 + 20.0 * next()];

@@ -348,11 +348,8 @@ mod tests {
 
     /// A soup of small random triangles in the unit cube (seeded).
     fn soup(n: usize) -> Polyhedron {
-        let mut s = 4242u64;
-        let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 40) as f64) / (1u64 << 24) as f64
-        };
+        let mut rng = crate::render::sampling::Rng::new(4242, 0, 0);
+        let mut next = || rng.next_f32() as f64;
         let mut vertices = Vec::new();
         let mut faces = Vec::new();
         for i in 0..n as u32 {
@@ -400,11 +397,8 @@ mod tests {
 
     fn closest_and_every_hit_agree(p: &Polyhedron, m: &Mesh) {
         assert_eq!(m.triangles, 3000);
-        let mut s = 99u64;
-        let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 40) as f64) / (1u64 << 24) as f64
-        };
+        let mut rng = crate::render::sampling::Rng::new(99, 0, 0);
+        let mut next = || rng.next_f32() as f64;
         let mut hit_rays = 0;
         for _ in 0..500 {
             let o = DVec3::new(next(), next(), -2.0);

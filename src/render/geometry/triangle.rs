@@ -198,11 +198,8 @@ mod tests {
 
     #[test]
     fn four_lanes_give_the_scalar_t_bit_for_bit() {
-        let mut s = 77u64;
-        let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 40) as f32) / (1u64 << 24) as f32 - 0.5
-        };
+        let mut rng = crate::render::sampling::Rng::new(77, 0, 0);
+        let mut next = || rng.next_f32() - 0.5;
         let mut hits = 0;
         for _ in 0..2000 {
             let tris: Vec<[[f32; 3]; 3]> =

@@ -18,8 +18,13 @@ where
     T: Send,
     F: Fn(u32, u32, &mut Scratch, &mut Counters) -> T + Sync,
 {
+    // One job per row: rows differ widely in cost (sky against glass), and
+    // rayon stops splitting a range that no thread has stolen, so without
+    // the cap one thread can be left with a run of expensive rows while the
+    // other idles (the showcase at 2 threads: 1.6x instead of 2x).
     out.par_chunks_mut(width as usize)
         .enumerate()
+        .with_max_len(1)
         .map_init(Scratch::default, |scratch, (j, row)| {
             let mut counters = Counters::default();
             for (i, value) in row.iter_mut().enumerate() {

@@ -6,18 +6,19 @@
 //!   material and its world bounds.
 //! - CSG objects become post-order [`CsgTree`]s over leaves.
 //! - Polyhedra become [`Mesh`]es with their own BVH.
-//! - Bounded top-level objects go into one scene BVH (`f64`); unbounded ones
-//!   (planes, quadrics other than ellipsoids, CSG whose result is
-//!   unbounded) into a flat list tested for every ray.
+//! - Top-level objects whose extent (`Geom::extent`, composed through CSG)
+//!   is finite go into one scene BVH (`f64`); the others (planes, quadrics
+//!   other than ellipsoids, CSG whose result is unbounded) into a flat list
+//!   tested for every ray, behind the finite slabs of their extent.
 //!
 //! Nothing here allocates per ray: the CSG and mesh-crossing buffers are a
 //! per-thread [`CsgScratch`] passed in by the caller.
 
 use super::RenderError;
-use super::accel::{Aabb, BoxRay, Bvh};
+use super::accel::{Aabb, BoxRay, Bvh, Node};
 use super::camera::Camera;
 use super::geometry::csg::{CsgScratch, compose};
-use super::geometry::{CsgNode, CsgTree, Geom, Interval, Mesh, Transform};
+use super::geometry::{CsgNode, CsgTree, Geom, Interval, Mesh, Transform, is_finite};
 use super::light::PointLight;
 use super::material::Material;
 use super::ray::{Hit, NO_LEAF, Ray};
@@ -69,8 +70,10 @@ pub struct World {
     /// indexes), resolved once so a ray does not go through `order`,
     /// `bounded` and `objects` for every object it tests.
     pub bvh_tops: Vec<Top>,
-    /// The objects of `unbounded`, resolved the same way.
-    pub unbounded_tops: Vec<Top>,
+    /// The objects of `unbounded`, resolved the same way, each with the
+    /// finite slabs of its extent where it has any (a cylinder's sides, a
+    /// half-space's plane), tested before the object.
+    pub unbounded_tops: Vec<(Top, Option<Node<f64>>)>,
     pub accel: SceneAccel,
     /// Top-level objects with finite bounds, as indices into `objects`.
     pub bounded: Vec<u32>,
@@ -130,24 +133,43 @@ impl Default for Scratch {
     }
 }
 
+/// The world box of an object-space box under `xf`, by interval arithmetic
+/// on each row of the matrix (Arvo 1990), so that infinite sides carry
+/// over: a term with a zero matrix entry contributes nothing (not
+/// `0 * inf`), and a world axis is infinite only where an infinite object
+/// axis maps onto it.
 fn transform_bounds(b: &Aabb<f64>, xf: Option<&Transform>) -> Aabb<f64> {
     let Some(xf) = xf else { return *b };
-    let mut out = Aabb::EMPTY;
-    for k in 0..8 {
-        let corner = DVec3::new(
-            if k & 1 == 0 { b.min[0] } else { b.max[0] },
-            if k & 2 == 0 { b.min[1] } else { b.max[1] },
-            if k & 4 == 0 { b.min[2] } else { b.max[2] },
-        );
-        out.grow_point(xf.point_to_world(corner).to_array());
+    let mut out = Aabb { min: [0.0; 3], max: [0.0; 3] };
+    for i in 0..3 {
+        let row = xf.m.row(i).to_array();
+        let (mut lo, mut hi) = (row[3], row[3]);
+        for ((&a, &min), &max) in row[..3].iter().zip(&b.min).zip(&b.max) {
+            if a != 0.0 {
+                let (p, q) = (a * min, a * max);
+                lo += p.min(q);
+                hi += p.max(q);
+            }
+        }
+        out.min[i] = lo;
+        out.max[i] = hi;
     }
-    // Widen by the rounding of the corner transforms.
-    let pad = (0..3).map(|a| out.min[a].abs().max(out.max[a].abs())).fold(0.0, f64::max) * 1e-12;
+    // Widen by the rounding of these sums.
+    let pad = out.min.iter().chain(&out.max).filter(|x| x.is_finite()).fold(0.0, |m: f64, x| m.max(x.abs()))
+        * 1e-12;
     for a in 0..3 {
         out.min[a] -= pad;
         out.max[a] += pad;
     }
     out
+}
+
+/// The box of everything (an unbounded extent).
+const EVERYTHING: Aabb<f64> = Aabb { min: [f64::NEG_INFINITY; 3], max: [f64::INFINITY; 3] };
+
+/// A box as a node, for one slab test ([`super::accel::Node::hit`]).
+fn box_node(b: &Aabb<f64>) -> Node<f64> {
+    Node { bounds: [b.min, b.max], offset: 0, count: 1, axis: 0 }
 }
 
 fn intersect_boxes(a: &Aabb<f64>, b: &Aabb<f64>) -> Aabb<f64> {
@@ -291,28 +313,35 @@ impl World {
         let Builder { mut leaves, materials, polyhedra, images, .. } = b;
         let meshes: Vec<Mesh> = polyhedra.par_iter().map(|p| Mesh::new(p)).collect();
         let triangles = meshes.iter().map(|m| m.triangles).sum();
-        for leaf in &mut leaves {
-            leaf.bounds = leaf.geom.bounds(&meshes).map(|bb| transform_bounds(&bb, leaf.xf.as_ref()));
+        // Extents (boxes that may be infinite along some axes) compose
+        // through CSG; an object is bounded where its extent is finite.
+        let extents: Vec<Aabb<f64>> = leaves
+            .iter()
+            .map(|leaf| transform_bounds(&leaf.geom.extent(&meshes), leaf.xf.as_ref()))
+            .collect();
+        for (leaf, e) in leaves.iter_mut().zip(&extents) {
+            leaf.bounds = is_finite(e).then_some(*e);
         }
+        let mut csg_extents = Vec::with_capacity(csgs.len());
         for tree in &mut csgs {
-            let mut stack: Vec<Option<Aabb<f64>>> = Vec::new();
+            let mut stack: Vec<Aabb<f64>> = Vec::new();
             for node in &tree.nodes {
                 match node {
-                    CsgNode::Leaf(l) => stack.push(leaves[*l as usize].bounds),
+                    CsgNode::Leaf(l) => stack.push(extents[*l as usize]),
                     CsgNode::Op(op) => {
-                        let r = stack.pop().flatten();
-                        let l = stack.pop().flatten();
-                        stack.push(match (op, l, r) {
-                            (CsgOp::Union, Some(a), Some(b)) => Some(union_boxes(&a, &b)),
-                            (CsgOp::Union, _, _) => None,
-                            (CsgOp::Intersection, Some(a), Some(b)) => Some(intersect_boxes(&a, &b)),
-                            (CsgOp::Intersection, a, b) => a.or(b),
-                            (CsgOp::Difference, a, _) => a,
+                        let r = stack.pop().unwrap_or(EVERYTHING);
+                        let l = stack.pop().unwrap_or(EVERYTHING);
+                        stack.push(match op {
+                            CsgOp::Union => union_boxes(&l, &r),
+                            CsgOp::Intersection => intersect_boxes(&l, &r),
+                            CsgOp::Difference => l,
                         });
                     }
                 }
             }
-            tree.bounds = stack.pop().flatten();
+            let e = stack.pop().unwrap_or(EVERYTHING);
+            tree.bounds = is_finite(&e).then_some(e);
+            csg_extents.push(e);
         }
         let bounds_of = |top: &Top| match top {
             Top::Leaf(l) => leaves[*l as usize].bounds,
@@ -351,7 +380,20 @@ impl World {
             (Bvh::build(&boxes), SceneAccel::Bvh)
         };
         let bvh_tops = bvh.order.iter().map(|&i| objects[bounded[i as usize] as usize]).collect();
-        let unbounded_tops = unbounded.iter().map(|&o| objects[o as usize]).collect();
+        let unbounded_tops = unbounded
+            .iter()
+            .map(|&o| {
+                let top = objects[o as usize];
+                let e = match top {
+                    Top::Leaf(l) => extents[l as usize],
+                    Top::Csg(c) => csg_extents[c as usize],
+                };
+                // A box with some finite side turns away the rays that miss
+                // it before the object's own test; one with none would not.
+                let slab = e.min.iter().chain(&e.max).any(|x| x.is_finite()).then(|| box_node(&e));
+                (top, slab)
+            })
+            .collect();
         Ok(World {
             bvh_tops,
             unbounded_tops,
@@ -436,8 +478,11 @@ impl World {
         if let Some(h) = best {
             t_max = h.t;
         }
-        for &top in &self.unbounded_tops {
-            if let Some(h) = self.hit_top(top, ray, t_min, t_max, scratch) {
+        for (top, slab) in &self.unbounded_tops {
+            if slab.as_ref().is_some_and(|b| b.hit(&br, t_min, t_max).is_none()) {
+                continue;
+            }
+            if let Some(h) = self.hit_top(*top, ray, t_min, t_max, scratch) {
                 t_max = h.t;
                 best = Some(h);
             }
@@ -469,8 +514,7 @@ impl World {
         tree.evaluate(&mut scratch.csg, |l, out: &mut Vec<Interval>, hits| {
             let leaf = &self.leaves[l as usize];
             if let Some(b) = &leaf.bounds {
-                let node = super::accel::Node { bounds: [b.min, b.max], offset: 0, count: 1, axis: 0 };
-                if node.hit(&br, f64::NEG_INFINITY, f64::INFINITY).is_none() {
+                if box_node(b).hit(&br, f64::NEG_INFINITY, f64::INFINITY).is_none() {
                     return;
                 }
             }
@@ -512,8 +556,11 @@ impl World {
             }
         }
         if s > 0.0 {
-            for &top in &self.unbounded_tops {
-                if self.attenuate_top(top, ray, t_max, scratch, &mut s) {
+            for (top, slab) in &self.unbounded_tops {
+                if slab.as_ref().is_some_and(|b| b.hit(&br, 0.0, t_max).is_none()) {
+                    continue;
+                }
+                if self.attenuate_top(*top, ray, t_max, scratch, &mut s) {
                     break;
                 }
             }
@@ -646,4 +693,91 @@ fn first_end(intervals: &[Interval], t_min: f64, t_max: f64) -> Option<Hit> {
         return None;
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::sampling::Rng;
+
+    /// A column (a cylinder along y, moved), a capped cylinder (a cylinder
+    /// along y between the planes y = 0 and y = 2), a tilted plane and a
+    /// sphere; materials plain.
+    const SCENE: &str = "\
+4 4   0 1 0   0 0 1   0 0 8   0 0 0
+0   0 0   0 0 0 0 0   0 1   0 0   0 0   0 0
+0 0 0   0.2 0.2 0.2
+1
+1 1 1   0 9 9
+7   0 0 10 1   0.2 0.7 0 0   0 0 1
+    1 0 0 3
+    0 1 0 0
+    0 0 1 -1
+    0 0 0 1
+  1 1 1   1 0 1 0 0 0 0 0 0 -0.25
+4   0 0 10 1   0 0 0 0   0 0 0   1 1 1   1
+  4   0 0 10 1   0 0 0 0   0 0 0   1 1 1   1
+    7   0 0 10 1   0.2 0.7 0 0   0 0 0   1 1 1   1 0 1 0 0 0 2 0 0 0.75
+    6   0 0 10 1   0.2 0.7 0 0   0 0 0   1 1 1   0 2 0   0 1 0
+  6   0 0 10 1   0.2 0.7 0 0   0 0 0   1 1 1   0 0 0   0 -1 0
+6   0 0 10 1   0.2 0.7 0 0   0 0 0   1 1 1   0 -3 0   0.1 1 0.2
+1   0 0 10 1   0.2 0.7 0 0   0 0 0   1 1 1   0 1 -2 0.5
+";
+
+    fn world() -> World {
+        let scene = crate::syntax::parse_str(SCENE).scene.expect("the test scene parses");
+        World::build(&scene, Path::new(".")).unwrap()
+    }
+
+    #[test]
+    fn extents_bound_capped_cylinders_and_give_unbounded_objects_slabs() {
+        let w = world();
+        // The capped cylinder, (x + 1)² + z² < 0.25 for 0 < y < 2, is
+        // bounded and goes into the BVH with its tight box.
+        let capped = w.bounded.iter().find(|&&o| matches!(w.objects[o as usize], Top::Csg(_))).unwrap();
+        let b = w.top_bounds(*capped).unwrap();
+        for (got, want) in b.min.iter().zip([-1.5, 0.0, -0.5]).chain(b.max.iter().zip([-0.5, 2.0, 0.5])) {
+            assert!((got - want).abs() < 1e-5, "{b:?}");
+        }
+        // The column and the tilted plane stay unbounded; the column gets
+        // its slabs (x in 3 +- 0.5, z in -1 +- 0.5), the plane none.
+        assert_eq!(w.unbounded_tops.len(), 2);
+        let slabs: Vec<_> = w.unbounded_tops.iter().map(|(_, s)| s.map(|n| n.aabb())).collect();
+        let column = slabs[0].unwrap();
+        assert!((column.min[0] - 2.5).abs() < 1e-5 && (column.max[2] + 0.5).abs() < 1e-5, "{column:?}");
+        assert_eq!((column.min[1], column.max[1]), (f64::NEG_INFINITY, f64::INFINITY));
+        assert!(slabs[1].is_none());
+    }
+
+    #[test]
+    fn slabs_and_bvh_find_the_hits_of_a_brute_force_search() {
+        let w = world();
+        let mut scratch = Scratch::default();
+        let mut rng = Rng::new(7, 0, 0);
+        let mut hits = 0;
+        for _ in 0..20_000 {
+            let mut r = || 8.0 * rng.next_f64() - 4.0;
+            let o = DVec3::new(r(), r(), r() + 6.0);
+            let d = (DVec3::new(r(), r(), r() - 6.0) - o).normalize();
+            let ray = Ray::new(o, d);
+            let found = w.intersect(&ray, 0.0, f64::INFINITY, &mut scratch);
+            let mut best: Option<Hit> = None;
+            for &top in &w.objects {
+                let t_max = best.map_or(f64::INFINITY, |h| h.t);
+                if let Some(h) = w.hit_top(top, &ray, 0.0, t_max, &mut scratch) {
+                    best = Some(h);
+                }
+            }
+            assert_eq!(found.map(|h| (h.t, h.leaf)), best.map(|h| (h.t, h.leaf)), "{ray:?}");
+            hits += found.is_some() as usize;
+            let t = best.map_or(10.0, |h| 0.5 * h.t);
+            let all = w.transmission(&ray, t, &mut scratch);
+            let mut s = 1.0;
+            for &top in &w.objects {
+                w.attenuate_top(top, &ray, t, &mut scratch, &mut s);
+            }
+            assert_eq!(all, s);
+        }
+        assert!(hits > 5_000, "{hits} hits: the rays must meet the objects");
+    }
 }

@@ -82,6 +82,11 @@ fn barycentric(v: &[DVec3; 3], p: DVec3) -> (f64, f64) {
     (w.cross(e2).dot(n) / nn, e1.cross(w).dot(n) / nn)
 }
 
+/// Whether every side of a box is finite.
+pub fn is_finite(b: &Aabb<f64>) -> bool {
+    b.min.iter().chain(&b.max).all(|x| x.is_finite())
+}
+
 impl Geom {
     /// Whether the primitive encloses a volume (refraction bends only at
     /// surfaces of solids; a sheet without interior lets rays through
@@ -93,15 +98,41 @@ impl Geom {
 
     /// Object-space bounds; `None` when unbounded.
     pub fn bounds(&self, meshes: &[Mesh]) -> Option<Aabb<f64>> {
-        let from = |a: DVec3, b: DVec3| Some(Aabb { min: a.to_array(), max: b.to_array() });
+        let e = self.extent(meshes);
+        is_finite(&e).then_some(e)
+    }
+
+    /// Object-space box around the surface and the inside, infinite along
+    /// the axes where they are unbounded: a plane with an axis-aligned
+    /// normal bounds its half-space on one side of that axis, a quadric
+    /// per [`quadric::extent`]. CSG intersections of such boxes can be
+    /// finite where no operand's is.
+    pub fn extent(&self, meshes: &[Mesh]) -> Aabb<f64> {
+        let from = |a: DVec3, b: DVec3| Aabb { min: a.to_array(), max: b.to_array() };
         match self {
             Geom::Sphere { c, r } => from(*c - DVec3::splat(*r), *c + DVec3::splat(*r)),
             Geom::Cuboid { min, max } => from(*min, *max),
             Geom::Rect { x, z, y } => from(DVec3::new(x[0], *y, z[0]), DVec3::new(x[1], *y, z[1])),
             Geom::Triangle { v } => from(v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2])),
-            Geom::Quadric { q } => quadric::bounds(q).and_then(|(a, b)| from(a, b)),
-            Geom::Plane { .. } => None,
-            Geom::Mesh(m) => Some(meshes[*m as usize].bounds),
+            Geom::Quadric { q } => {
+                let (a, b) = quadric::extent(q);
+                from(a, b)
+            }
+            Geom::Plane { p, n } => {
+                let mut e = from(DVec3::NEG_INFINITY, DVec3::INFINITY);
+                let mut axes = (0..3).filter(|&k| n[k] != 0.0);
+                // The inside is behind the plane: below `p` along a positive
+                // normal, above it along a negative one.
+                if let (Some(k), None) = (axes.next(), axes.next()) {
+                    if n[k] > 0.0 {
+                        e.max[k] = p[k];
+                    } else {
+                        e.min[k] = p[k];
+                    }
+                }
+                e
+            }
+            Geom::Mesh(m) => meshes[*m as usize].bounds,
         }
     }
 

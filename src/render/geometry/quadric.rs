@@ -60,8 +60,9 @@ pub fn gradient(q: &[f64; 10], p: DVec3) -> DVec3 {
 /// The box around the inside of a bounded quadric, as `(min, max)`: an
 /// ellipsoid, i.e. a positive definite quadratic part and a non-empty
 /// inside. `None` for every other quadric (cylinders, cones, paraboloids,
-/// hyperboloids, the outside of an ellipsoid, an empty inside), which stays
-/// in the list of unbounded objects tested by every ray. An ellipsoid left
+/// hyperboloids, the outside of an ellipsoid, an empty inside; a cylinder
+/// still has an [`extent`]), which stays in the list of unbounded objects
+/// tested by every ray. An ellipsoid left
 /// there costs every ray a quadric test (the showcase's egg: 8% of its
 /// instructions).
 ///
@@ -97,6 +98,40 @@ pub fn bounds(q: &[f64; 10]) -> Option<(DVec3, DVec3)> {
     let pad = DVec3::splat(1e-6 * (half.max_element() + c.abs().max_element()));
     let (min, max) = (c - half - pad, c + half + pad);
     (min.is_finite() && max.is_finite()).then_some((min, max))
+}
+
+/// The box around the inside of a quadric that may be infinite along some
+/// axes, as `(min, max)`: [`bounds`] for an ellipsoid; for an elliptic
+/// cylinder (one variable absent from the polynomial: no square, cross or
+/// linear term in it) the box of its cross-section, infinite along the
+/// axis; everything (all infinite) otherwise. A ray that misses the finite
+/// slabs of this box misses the quadric, so an unbounded object tests it
+/// before the quadric (the showcase's column), and CSG intersections with
+/// other extents can become bounded (a cylinder capped by two planes).
+///
+/// The cross-section's box is that of the ellipsoid `f(x) + x_j² = 0`: for
+/// every other axis the largest extent of its inside lies at `x_j = 0`,
+/// where it is the cylinder's.
+pub fn extent(q: &[f64; 10]) -> (DVec3, DVec3) {
+    let everything = (DVec3::NEG_INFINITY, DVec3::INFINITY);
+    if let Some(b) = bounds(q) {
+        return b;
+    }
+    // The terms of each variable: its square, its two cross terms, its
+    // linear term (coefficient order A B C D E F G H I J of
+    // A x² + B y² + C z² + D xy + E xz + F yz + G x + H y + I z + J).
+    const TERMS: [[usize; 4]; 3] = [[0, 3, 4, 6], [1, 3, 5, 7], [2, 4, 5, 8]];
+    let Some(axis) = (0..3).find(|&j| TERMS[j].iter().all(|&k| q[k] == 0.0)) else {
+        return everything;
+    };
+    let mut closed = *q;
+    closed[axis] = 1.0;
+    let Some((mut min, mut max)) = bounds(&closed) else {
+        return everything;
+    };
+    min[axis] = f64::NEG_INFINITY;
+    max[axis] = f64::INFINITY;
+    (min, max)
 }
 
 /// Solves along the whole line. Roots come from
@@ -178,6 +213,42 @@ mod tests {
         assert_eq!(bounds(&[1.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), None);
         assert_eq!(bounds(&[-1.0, -1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]), None);
         assert_eq!(bounds(&[1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]), None);
+    }
+
+    #[test]
+    fn extents_of_cylinders_are_infinite_along_their_axis_only() {
+        // x² + y² < 1 (along z), moved to x = 3 and scaled in y by 2.
+        let q = [1.0, 0.25, 0.0, 0.0, 0.0, 0.0, -6.0, 0.0, 0.0, 8.0];
+        let (min, max) = extent(&q);
+        for (got, want) in [(min.x, 2.0), (max.x, 4.0), (min.y, -2.0), (max.y, 2.0)] {
+            assert!((got - want).abs() < 1e-5, "{got} against {want}");
+        }
+        assert_eq!((min.z, max.z), (f64::NEG_INFINITY, f64::INFINITY));
+        // Every sampled inside point is in the box.
+        for i in 0..=40 {
+            for j in 0..=40 {
+                let p = DVec3::new(1.5 + 3.0 * i as f64 / 40.0, -2.5 + 5.0 * j as f64 / 40.0, 1e9);
+                if value(&q, p) < 0.0 {
+                    assert!(p.cmpge(min).all() && p.cmple(max).all(), "{p}");
+                }
+            }
+        }
+        // An ellipsoid keeps its box.
+        let sphere = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0];
+        assert_eq!(Some(extent(&sphere)), bounds(&sphere));
+        // Unbounded across the axis too: the cylinder's outside, a
+        // hyperbolic cylinder, a paraboloid (linear in z), a cone, a tilted
+        // cylinder (every variable present).
+        let everything = (DVec3::NEG_INFINITY, DVec3::INFINITY);
+        for q in [
+            [-1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+            [1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0],
+            [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0],
+            [1.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [1.0, 0.5, 0.5, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0],
+        ] {
+            assert_eq!(extent(&q), everything, "{q:?}");
+        }
     }
 
     #[test]

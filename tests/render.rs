@@ -616,41 +616,47 @@ fn anti_aliasing_ramps_an_edge_over_one_pixel() {
         );
     }
     assert_eq!(full.stats.rays.primary, 16 * 16 * 16);
-    // Adaptive: the same image. The probes (pixel centres, as n is even)
-    // differ between columns 9 and 10 only, so those two columns are
-    // refined: 256 probes, then 16 strata for each of 32 pixels.
+    // Adaptive: the same image. The probes (strata (1, 1) and (3, 3), at
+    // x = 10.375 and 10.875 in column 10) agree within every pixel, and
+    // their means differ between columns 9 and 10 only, so those two
+    // columns are refined: two probes per pixel, then the other 14 strata
+    // for each of 32 pixels.
     let adaptive = render_aa(&scene, 4, false, AaMode::Adaptive, None);
     assert_eq!(adaptive.image, full.image);
     assert_eq!(adaptive.stats.refined_pixels, 32);
-    assert_eq!(adaptive.stats.rays.primary, 16 * 16 + 32 * 16);
+    assert_eq!(adaptive.stats.rays.primary, 16 * 16 * 2 + 32 * 14);
 }
 
-/// A white strip x in [10.3, 10.7] / 16 (pixel column 10, off its edges)
-/// on black: it misses the corner strata of its pixel (x = 10.125 and
-/// 10.875 with 4 x 4 strata) but not the pixel's centre.
+/// A white strip `x in [x0, x1] / 16` (inside pixel column 10) on black.
+fn strip_scene(x0: f64, x1: f64) -> Scene {
+    let vp = "1 1   0 0 -1   0 1 0   0 0 5   0.5 0 0.5";
+    let (x0, x1) = (x0 / 16.0, x1 / 16.0);
+    parse(&scene_text(vp, 1.0, &[], &format!("3   0 0 1 1   1 0 0 0   0 0 0   1 1 1   {x0} {x1} -10 10 0\n")))
+}
+
+/// A strip that misses the corner strata of its pixel (x = 10.125 and
+/// 10.875 with 4 x 4 strata) is found, as one probe (x = 10.375) lies on it
+/// and the other (x = 10.875) does not.
 #[test]
 fn adaptive_anti_aliasing_refines_a_feature_between_a_pixels_corners() {
     use scenetool::render::AaMode;
-    let vp = "1 1   0 0 -1   0 1 0   0 0 5   0.5 0 0.5";
-    let (x0, x1) = (10.3 / 16.0, 10.7 / 16.0);
-    let scene = parse(&scene_text(
-        vp,
-        1.0,
-        &[],
-        &format!("3   0 0 1 1   1 0 0 0   0 0 0   1 1 1   {x0} {x1} -10 10 0\n"),
-    ));
+    let scene = strip_scene(10.3, 10.7);
     let full = render_aa(&scene, 4, false, AaMode::Full, None);
     // Two of the four columns of strata (x = 10.375, 10.625) are white.
     assert!((0..16).all(|y| full.image.get(10, y)[0] == 0.5));
     let adaptive = render_aa(&scene, 4, false, AaMode::Adaptive, None);
     assert_eq!(adaptive.image, full.image);
-    // Column 10 differs from its neighbours, and they from it.
+    // Column 10's probes differ; its mean differs from its neighbours', and
+    // theirs from it.
     assert_eq!(adaptive.stats.refined_pixels, 3 * 16);
-    // Odd n: the probe is the centre stratum, reused when refining.
+    // Odd n: the probes are strata (1, 1) and (3, 3) of 5 x 5 (x = 10.3 on
+    // the strip [10.2, 10.6], x = 10.7 off it), reused when refining.
+    let scene = strip_scene(10.2, 10.6);
     let odd_full = render_aa(&scene, 5, false, AaMode::Full, None);
     let odd = render_aa(&scene, 5, false, AaMode::Adaptive, None);
+    assert!((0..16).all(|y| odd_full.image.get(10, y)[0] == 0.4));
     assert_eq!(odd.image, odd_full.image);
-    assert_eq!(odd.stats.rays.primary, 16 * 16 + 3 * 16 * 24);
+    assert_eq!(odd.stats.rays.primary, 16 * 16 * 2 + 3 * 16 * 23);
     assert_eq!(odd_full.stats.rays.primary, 16 * 16 * 25);
 }
 
@@ -661,15 +667,15 @@ fn jittered_adaptive_anti_aliasing_reuses_its_probe_and_matches_full_where_refin
     let full = render_aa(&scene, 4, true, AaMode::Full, None);
     let adaptive = render_aa(&scene, 4, true, AaMode::Adaptive, None);
     let refined = adaptive.stats.refined_pixels;
-    // Every pixel's probe is one of its 16 strata: a refined pixel costs 15
-    // more rays, and is the full-mode pixel exactly.
-    assert_eq!(adaptive.stats.rays.primary, 16 * 16 + refined * 15);
+    // Every pixel's two probes are two of its 16 strata: a refined pixel
+    // costs 14 more rays, and is the full-mode pixel exactly.
+    assert_eq!(adaptive.stats.rays.primary, 16 * 16 * 2 + refined * 14);
     assert_eq!(full.stats.rays.primary, 16 * 16 * 16);
-    // Column 10 holds the edge, so its probe differs from column 9's or
-    // column 11's: it is refined, and so is the neighbour on the other side
+    // Column 10 holds the edge, so its probes differ, or their mean from
+    // column 9's or column 11's: it is refined, and so is the neighbour on the other side
     // of the edge, in its row or the next (eight neighbours).
     assert!((32..=48).contains(&refined), "{refined} pixels refined");
-    // The pixels left alone are flat, so their probe is their mean.
+    // The pixels left alone are flat, so their probes' mean is their mean.
     assert_eq!(adaptive.image, full.image);
 }
 

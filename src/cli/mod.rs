@@ -121,12 +121,13 @@ pub struct RenderArgs {
     /// scene's AA flag and `aa_samples=`.
     #[arg(long, value_name = "N")]
     pub aa_samples: Option<u32>,
-    /// Adaptive anti-aliasing refines a pixel when its first sample differs
-    /// from a neighbour's by more than this (linear units) in some channel.
+    /// Adaptive anti-aliasing refines a pixel when its two first samples
+    /// differ by more than this (linear units) in some channel, or their
+    /// mean from a neighbour's.
     #[arg(long, value_name = "T", default_value_t = 0.02)]
     pub aa_threshold: f64,
-    /// `adaptive`: one sample per pixel, the rest where it differs from a
-    /// neighbour's;
+    /// `adaptive`: two samples per pixel, the rest where they differ from
+    /// each other or from a neighbour's;
     /// `full`: all n x n everywhere.
     #[arg(long, value_enum, default_value_t = AaModeArg::Adaptive)]
     pub aa_mode: AaModeArg,

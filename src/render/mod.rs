@@ -515,99 +515,105 @@ pub fn trace_image(
         });
         return (image, counters, start.elapsed());
     }
-    // The probe, a pixel's first sample, is one of its strata where that
-    // stratum is as good an estimate of the pixel's mean as any single
-    // sample: with jitter a stratum drawn per pixel (the probe is then
-    // uniform in the pixel), with regular strata and odd n the centre one.
-    // Regular strata with even n have no centre stratum: their probe is an
-    // extra sample at the pixel centre, and a refined pixel traces all
-    // n x n.
-    let probe_stratum = |pixel: u64| -> Option<(u32, u32)> {
+    // The probes, a pixel's first two samples, are two of its strata, so a
+    // refined pixel reuses them: with jitter two distinct strata drawn per
+    // pixel (each uniform in the pixel), with regular strata the two on the
+    // diagonal at a quarter and three quarters of the pixel. Two samples
+    // half a pixel apart disagree on a texture or a scatter of objects
+    // finer than the pixel, which one probe and its neighbours (all seeing
+    // the same phase of the pattern) do not show; and their mean is a
+    // better estimate of a flat pixel than one sample.
+    let probe_strata = |pixel: u64| -> [(u32, u32); 2] {
         if aa.jitter {
-            let mut rng = sampling::Rng::new(settings.seed, pixel, (n * n) as u64);
-            Some(((rng.next_u64() % n as u64) as u32, (rng.next_u64() % n as u64) as u32))
+            let cells = (n * n) as u64;
+            let mut rng = sampling::Rng::new(settings.seed, pixel, cells);
+            let first = rng.next_u64() % cells;
+            let second = (first + 1 + rng.next_u64() % (cells - 1)) % cells;
+            [first, second].map(|k| ((k % n as u64) as u32, (k / n as u64) as u32))
         } else {
-            (n % 2 == 1).then_some((n / 2, n / 2))
+            let (near, far) = (n / 4, (3 * n) / 4);
+            [(near, near), (far, far)]
         }
     };
-    let probe = |i: u32, j: u32, scratch: &mut world::Scratch, counters: &mut Counters| match probe_stratum(
-        pixel_index(i, j),
-    ) {
-        Some(ab) => stratum_sample(i, j, ab, scratch, counters),
-        None => centre_sample(i, j, (n * n) as u64, scratch, counters),
+    let probe = |i: u32, j: u32, scratch: &mut world::Scratch, counters: &mut Counters| {
+        probe_strata(pixel_index(i, j)).map(|ab| stratum_sample(i, j, ab, scratch, counters))
     };
-    // The mean of all n x n strata, given the probe where it is one of them.
-    let all_strata = |i: u32,
-                      j: u32,
-                      probed: Option<((u32, u32), glam::DVec3)>,
-                      scratch: &mut world::Scratch,
-                      counters: &mut Counters| {
-        counters.refined_pixels += 1;
-        let mut sum = probed.map_or(glam::DVec3::ZERO, |(_, c)| c);
-        for b in 0..n {
-            for a in 0..n {
-                if probed.map(|(ab, _)| ab) != Some((a, b)) {
-                    sum += stratum_sample(i, j, (a, b), scratch, counters);
+    // The mean of all n x n strata, given the probes (the first two terms
+    // of the sum, so full and adaptive mode add in the same order).
+    let all_strata =
+        |i: u32, j: u32, probes: [glam::DVec3; 2], scratch: &mut world::Scratch, counters: &mut Counters| {
+            counters.refined_pixels += 1;
+            let probed = probe_strata(pixel_index(i, j));
+            let mut sum = probes[0] + probes[1];
+            for b in 0..n {
+                for a in 0..n {
+                    if !probed.contains(&(a, b)) {
+                        sum += stratum_sample(i, j, (a, b), scratch, counters);
+                    }
                 }
             }
-        }
-        sum / (n * n) as f64
-    };
+            sum / (n * n) as f64
+        };
     let counters = if aa.mode == AaMode::Full {
         parallel::map_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
-            let probed =
-                probe_stratum(pixel_index(i, j)).map(|ab| (ab, stratum_sample(i, j, ab, scratch, counters)));
-            finish(all_strata(i, j, probed, scratch, counters), counters)
+            let probes = probe(i, j, scratch, counters);
+            finish(all_strata(i, j, probes, scratch, counters), counters)
         })
     } else {
-        // Adaptive: one probe per pixel first; then the strata only where
-        // the probes show an edge or a feature (`Probes::needs_strata`).
-        let mut probes = vec![glam::DVec3::ZERO; image.pixels.len()];
+        // Adaptive: the probes of every pixel first; then the strata only
+        // where they show an edge or a feature (`Probes::needs_strata`).
+        let mut probes = vec![[glam::DVec3::ZERO; 2]; image.pixels.len()];
         let first = parallel::map_rows(w, &mut probes, &|_| {}, |i, j, scratch, counters| {
             probe(i, j, scratch, counters)
         });
         let probes = Probes { values: &probes, width: w, height: h };
         let second = parallel::map_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
-            let p = probes.at(i, j);
             if !probes.needs_strata(i, j, aa.threshold) {
-                return finish(p, counters);
+                return finish(probes.mean(i, j), counters);
             }
-            let probed = probe_stratum(pixel_index(i, j)).map(|ab| (ab, p));
-            finish(all_strata(i, j, probed, scratch, counters), counters)
+            finish(all_strata(i, j, probes.at(i, j), scratch, counters), counters)
         });
         first + second
     };
     (image, counters, start.elapsed())
 }
 
-/// The first samples of every pixel, the first pass of adaptive
-/// anti-aliasing.
+/// The probes of every pixel, the first pass of adaptive anti-aliasing.
 struct Probes<'a> {
-    values: &'a [glam::DVec3],
+    values: &'a [[glam::DVec3; 2]],
     width: u32,
     height: u32,
 }
 
 impl Probes<'_> {
-    fn at(&self, i: u32, j: u32) -> glam::DVec3 {
+    fn at(&self, i: u32, j: u32) -> [glam::DVec3; 2] {
         self.values[j as usize * self.width as usize + i as usize]
     }
 
-    /// Whether pixel (i, j) needs all its strata: some channel of its probe
-    /// differs by more than `threshold` from that of one of its eight
-    /// neighbours. Comparing with the neighbours (not only samples inside
-    /// the pixel) is what finds an edge that crosses the pixel between its
-    /// samples; both pixels beside an edge are refined, as the edge may lie
-    /// in either. A NaN probe always counts as different.
+    fn mean(&self, i: u32, j: u32) -> glam::DVec3 {
+        let [a, b] = self.at(i, j);
+        0.5 * (a + b)
+    }
+
+    /// Whether pixel (i, j) needs all its strata: some channel of its two
+    /// probes differs by more than `threshold`, or that of their mean from
+    /// the mean of one of its eight neighbours'. Comparing with the
+    /// neighbours (not only samples inside the pixel) is what finds an edge
+    /// that crosses the pixel between its samples; both pixels beside an
+    /// edge are refined, as the edge may lie in either. A NaN probe always
+    /// counts as different.
     fn needs_strata(&self, i: u32, j: u32, threshold: f64) -> bool {
-        let p = self.at(i, j);
+        let differ = |a: glam::DVec3, b: glam::DVec3| {
+            let d = (a - b).abs();
+            d.is_nan() || d.max_element() > threshold
+        };
+        let [a, b] = self.at(i, j);
+        if differ(a, b) {
+            return true;
+        }
+        let p = self.mean(i, j);
         let (i0, i1) = (i.saturating_sub(1), (i + 1).min(self.width - 1));
         let (j0, j1) = (j.saturating_sub(1), (j + 1).min(self.height - 1));
-        (j0..=j1).any(|y| {
-            (i0..=i1).any(|x| {
-                let d = (self.at(x, y) - p).abs();
-                d.is_nan() || d.max_element() > threshold
-            })
-        })
+        (j0..=j1).any(|y| (i0..=i1).any(|x| differ(self.mean(x, y), p)))
     }
 }

@@ -41,8 +41,7 @@ const SETTINGS: &str = "\
 Budgets. *AA n x n*: ours `--aa-samples n --aa-threshold t`, POV-Ray `+AM1 +At +Rn` (method 1), jitter as \
 the scene says; n = 1 is AA off on both. t = 0 refines every pixel whose first samples differ at all; on the Whitted scene, the showcase and the 10,000 spheres each n > 1 also runs at \
 t = 0.03, 0.1 and 0.3 (POV-Ray's default) on both, the same numbers for both (ours compares the largest \
-channel difference of a pixel's two first samples, and of their mean and its eight neighbours', in linear \
-units, POV-Ray the summed channel difference of neighbouring pixels' first samples), and each renderer's curve is the Pareto front of all its points (its lower convex hull in log-log, so that no \
+channel difference of a pixel's two first samples and its eight neighbours' in linear units, POV-Ray the summed channel difference of neighbouring pixels' first samples), and each renderer's curve is the Pareto front of all its points (its lower convex hull in log-log, so that no \
 measured point can raise a curve). *Lens samples*: ours `--lens-samples`, POV-Ray `blur_samples` (at least 2). *Shadow samples*: \
 ours `--shadow-samples`, POV-Ray a circular `n x n` area light, n = ceil(sqrt(samples)) >= 2. *Gloss \
 samples*: ours `--gloss-samples`; POV-Ray has no glossy reflection, so the export is sharp and rendered once. \

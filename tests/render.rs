@@ -617,9 +617,9 @@ fn anti_aliasing_ramps_an_edge_over_one_pixel() {
     }
     assert_eq!(full.stats.rays.primary, 16 * 16 * 16);
     // Adaptive: the same image. The probes (strata (1, 1) and (3, 3), at
-    // x = 10.375 and 10.875 in column 10) agree within every pixel, and
-    // their means differ between columns 9 and 10 only, so those two
-    // columns are refined: two probes per pixel, then the other 14 strata
+    // x = 10.375 and 10.875 in column 10) agree within every pixel and
+    // differ between columns 9 and 10 only, so those two columns are
+    // refined: two probes per pixel, then the other 14 strata
     // for each of 32 pixels.
     let adaptive = render_aa(&scene, 4, false, AaMode::Adaptive, None);
     assert_eq!(adaptive.image, full.image);
@@ -646,8 +646,7 @@ fn adaptive_anti_aliasing_refines_a_feature_between_a_pixels_corners() {
     assert!((0..16).all(|y| full.image.get(10, y)[0] == 0.5));
     let adaptive = render_aa(&scene, 4, false, AaMode::Adaptive, None);
     assert_eq!(adaptive.image, full.image);
-    // Column 10's probes differ; its mean differs from its neighbours', and
-    // theirs from it.
+    // Column 10's probes differ from each other and from its neighbours'.
     assert_eq!(adaptive.stats.refined_pixels, 3 * 16);
     // Odd n: the probes are strata (1, 1) and (3, 3) of 5 x 5 (x = 10.3 on
     // the strip [10.2, 10.6], x = 10.7 off it), reused when refining.
@@ -671,8 +670,8 @@ fn jittered_adaptive_anti_aliasing_reuses_its_probe_and_matches_full_where_refin
     // costs 14 more rays, and is the full-mode pixel exactly.
     assert_eq!(adaptive.stats.rays.primary, 16 * 16 * 2 + refined * 14);
     assert_eq!(full.stats.rays.primary, 16 * 16 * 16);
-    // Column 10 holds the edge, so its probes differ, or their mean from
-    // column 9's or column 11's: it is refined, and so is the neighbour on the other side
+    // Column 10 holds the edge, so its probes differ from each other or
+    // from column 9's or column 11's: it is refined, and so is the neighbour on the other side
     // of the edge, in its row or the next (eight neighbours).
     assert!((32..=48).contains(&refined), "{refined} pixels refined");
     // The pixels left alone are flat, so their probes' mean is their mean.

@@ -121,9 +121,9 @@ pub struct RenderArgs {
     /// scene's AA flag and `aa_samples=`.
     #[arg(long, value_name = "N")]
     pub aa_samples: Option<u32>,
-    /// Adaptive anti-aliasing refines a pixel when its two first samples
-    /// differ by more than this (linear units) in some channel, or their
-    /// mean from a neighbour's.
+    /// Adaptive anti-aliasing refines a pixel when one of its two first
+    /// samples differs by more than this (linear units) in some channel from
+    /// the other or from one of its eight neighbours'.
     #[arg(long, value_name = "T", default_value_t = 0.02)]
     pub aa_threshold: f64,
     /// `adaptive`: two samples per pixel, the rest where they differ from

@@ -595,25 +595,27 @@ impl Probes<'_> {
         0.5 * (a + b)
     }
 
-    /// Whether pixel (i, j) needs all its strata: some channel of its two
-    /// probes differs by more than `threshold`, or that of their mean from
-    /// the mean of one of its eight neighbours'. Comparing with the
+    /// Whether pixel (i, j) needs all its strata: some channel of one of
+    /// its probes differs by more than `threshold` from its other probe or
+    /// from a probe of one of its eight neighbours. Comparing with the
     /// neighbours (not only samples inside the pixel) is what finds an edge
     /// that crosses the pixel between its samples; both pixels beside an
-    /// edge are refined, as the edge may lie in either. A NaN probe always
-    /// counts as different.
+    /// edge are refined, as the edge may lie in either. Comparing samples,
+    /// not pixel means, keeps a pattern finer than the pixel refined where
+    /// a pixel's probes happen to agree: some of the 18 samples around it
+    /// do not (Whitted's far checkerboard at 8 x 8 and threshold 0.1: RMSE
+    /// 0.0106 with means, 0.0079 with samples, for 3% more rays). A NaN
+    /// probe always counts as different.
     fn needs_strata(&self, i: u32, j: u32, threshold: f64) -> bool {
-        let differ = |a: glam::DVec3, b: glam::DVec3| {
-            let d = (a - b).abs();
-            d.is_nan() || d.max_element() > threshold
+        let own = self.at(i, j);
+        let differs = |q: glam::DVec3| {
+            own.iter().any(|&p| {
+                let d = (q - p).abs();
+                d.is_nan() || d.max_element() > threshold
+            })
         };
-        let [a, b] = self.at(i, j);
-        if differ(a, b) {
-            return true;
-        }
-        let p = self.mean(i, j);
         let (i0, i1) = (i.saturating_sub(1), (i + 1).min(self.width - 1));
         let (j0, j1) = (j.saturating_sub(1), (j + 1).min(self.height - 1));
-        (j0..=j1).any(|y| (i0..=i1).any(|x| differ(self.mean(x, y), p)))
+        (j0..=j1).any(|y| (i0..=i1).any(|x| self.at(x, y).into_iter().any(differs)))
     }
 }

@@ -54,6 +54,18 @@ mod tests {
     use super::*;
 
     #[test]
+    fn quarter_sine_and_cosine_match_libm() {
+        let mut worst = 0.0f64;
+        for i in 0..=100_000 {
+            let phi = std::f64::consts::FRAC_PI_4 * (2.0 * i as f64 / 100_000.0 - 1.0);
+            let (s, c) = sin_cos_quarter(phi);
+            let (s0, c0) = phi.sin_cos();
+            worst = worst.max((s - s0).abs() / f64::EPSILON).max((c - c0).abs() / f64::EPSILON);
+        }
+        assert!(worst <= 2.0, "{worst} units of 2^-52 off libm");
+    }
+
+    #[test]
     fn streams_are_reproducible_and_distinct() {
         let a: Vec<u64> = {
             let mut r = Rng::new(1, 2, 3);
@@ -93,9 +105,47 @@ pub fn concentric_disk(u: f64, v: f64) -> (f64, f64) {
         return (0.0, 0.0);
     }
     let quarter = std::f64::consts::FRAC_PI_4;
-    let (r, theta) =
-        if x.abs() > y.abs() { (x, quarter * (y / x)) } else { (y, 2.0 * quarter - quarter * (x / y)) };
-    (r * theta.cos(), r * theta.sin())
+    // The angle is `phi` or `pi/2 - phi` with |phi| <= pi/4, so one short
+    // series gives both of its sine and cosine (libm's general `sin_cos`,
+    // with its range reduction, was 7% of a depth-of-field render).
+    if x.abs() > y.abs() {
+        let (s, c) = sin_cos_quarter(quarter * (y / x));
+        (x * c, x * s)
+    } else {
+        let (s, c) = sin_cos_quarter(quarter * (x / y));
+        (y * s, y * c)
+    }
+}
+
+/// `1 / k!` for `k` up to 18.
+const INVERSE_FACTORIALS: [f64; 19] = {
+    let mut f = [1.0; 19];
+    let mut k = 1;
+    while k < 19 {
+        f[k] = f[k - 1] / k as f64;
+        k += 1;
+    }
+    f
+};
+
+/// `(sin phi, cos phi)` for `|phi| <= pi/4` by their Taylor series to the
+/// 17th and 18th powers, whose first left-out terms are below 1e-19 there:
+/// within a few units in the last place of `f64::sin_cos` (tested).
+#[inline]
+fn sin_cos_quarter(phi: f64) -> (f64, f64) {
+    let z = phi * phi;
+    // The coefficient of phi^p: +-1/p!, the sign alternating every two powers.
+    let term = |p: usize| if p % 4 < 2 { INVERSE_FACTORIALS[p] } else { -INVERSE_FACTORIALS[p] };
+    // Horner in z over the odd powers (sine) and the even ones (cosine).
+    let mut s = term(17);
+    for k in (0..8).rev() {
+        s = term(2 * k + 1) + z * s;
+    }
+    let mut c = term(18);
+    for k in (0..9).rev() {
+        c = term(2 * k) + z * c;
+    }
+    (phi * s, c)
 }
 
 /// Samples per axis for a requested total: the next square, `ceil(sqrt(n))`.

@@ -6,7 +6,7 @@
 //!   material and its world bounds.
 //! - CSG objects become post-order [`CsgTree`]s over leaves.
 //! - Polyhedra become [`Mesh`]es with their own BVH.
-//! - Bounded top-level objects go into one scene BVH (`f64`); unbounded ones
+//! - Bounded top-level objects go into one scene BVH (4-wide, `f64`); unbounded ones
 //!   (planes, quadrics other than ellipsoids, CSG whose result is
 //!   unbounded) into a flat list tested for every ray.
 //!
@@ -14,9 +14,13 @@
 //! per-thread [`CsgScratch`] passed in by the caller.
 
 use super::RenderError;
+use super::accel::bvh::Leaves;
+use super::accel::simd::{F64x2x2, Lanes};
+use super::accel::wide::SceneBvh;
 use super::accel::{Aabb, BoxRay, Bvh};
 use super::camera::Camera;
 use super::geometry::csg::{CsgScratch, compose};
+use super::geometry::polyhedron::Isa;
 use super::geometry::{CsgNode, CsgTree, Geom, Interval, Mesh, Transform};
 use super::light::PointLight;
 use super::material::Material;
@@ -62,13 +66,18 @@ pub struct World {
     pub meshes: Vec<Mesh>,
     pub csgs: Vec<CsgTree>,
     pub objects: Vec<Top>,
-    /// BVH over `bounded` (its `order` indexes that list); empty unless
-    /// `accel` is [`SceneAccel::Bvh`].
-    pub bvh: Bvh<f64>,
-    /// The objects of the BVH's leaves, in its `order` (what a leaf's range
-    /// indexes), resolved once so a ray does not go through `order`,
-    /// `bounded` and `objects` for every object it tests.
+    /// The 4-wide BVH over `bounded`, collapsed from the binary SAH tree;
+    /// empty unless `accel` is [`SceneAccel::Bvh`].
+    pub bvh: SceneBvh,
+    /// The objects of the BVH's leaves, in the binary tree's `order` (what a
+    /// leaf's range indexes), resolved once so a ray does not go through
+    /// `order`, `bounded` and `objects` for every object it tests.
     pub bvh_tops: Vec<Top>,
+    /// Which build of [`World::intersect`] and [`World::transmission`]
+    /// runs: the scene BVH's box tests in two SSE2 halves ([`F64x2x2`]) or
+    /// in one AVX register (`F64x4`), with the same decisions (see
+    /// [`Isa`]; no FMA in either).
+    pub isa: Isa,
     /// The objects of `unbounded`, resolved the same way.
     pub unbounded_tops: Vec<Top>,
     pub accel: SceneAccel,
@@ -348,9 +357,12 @@ impl World {
         } else if accel == super::Accel::None {
             (Bvh::default(), SceneAccel::List)
         } else {
-            (Bvh::build(&boxes), SceneAccel::Bvh)
+            // One object per leaf: the wide nodes then test every object's
+            // own box, four at a time, before its (far dearer) surface test.
+            (Bvh::build_with(&boxes, Leaves::SINGLE), SceneAccel::Bvh)
         };
         let bvh_tops = bvh.order.iter().map(|&i| objects[bounded[i as usize] as usize]).collect();
+        let bvh = SceneBvh::collapse(&bvh, |first, count| (first, count));
         let unbounded_tops = unbounded.iter().map(|&o| objects[o as usize]).collect();
         Ok(World {
             bvh_tops,
@@ -360,6 +372,7 @@ impl World {
             csgs,
             objects,
             bvh,
+            isa: Isa::detect(),
             accel,
             bounded,
             unbounded,
@@ -393,7 +406,33 @@ impl World {
     }
 
     /// The nearest hit in `(t_min, t_max)`.
+    #[inline]
     pub fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64, scratch: &mut Scratch) -> Option<Hit> {
+        match self.isa {
+            Isa::Baseline => self.intersect_in::<F64x2x2>(ray, t_min, t_max, scratch),
+            // SAFETY: `Isa::Avx2` is only chosen where the CPU has AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.intersect_avx2(ray, t_min, t_max, scratch) },
+        }
+    }
+
+    /// [`World::intersect_in`] compiled with AVX2 (all of it: the object
+    /// tests are inlined into the traversal's leaf step).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn intersect_avx2(&self, ray: &Ray, t_min: f64, t_max: f64, scratch: &mut Scratch) -> Option<Hit> {
+        self.intersect_in::<super::accel::simd::F64x4>(ray, t_min, t_max, scratch)
+    }
+
+    /// [`World::intersect`] with the scene BVH's box tests in lanes `L`.
+    #[inline(always)]
+    fn intersect_in<L: Lanes<4, f64>>(
+        &self,
+        ray: &Ray,
+        t_min: f64,
+        t_max: f64,
+        scratch: &mut Scratch,
+    ) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_max = t_max;
         let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
@@ -406,7 +445,7 @@ impl World {
         };
         let mut visit = |object: u32, t_max: &mut f64| visit_top(self.objects[object as usize], t_max);
         match &self.accel {
-            SceneAccel::Bvh => self.bvh.traverse(&br, t_min, t_max, |first, end, t_max| {
+            SceneAccel::Bvh => self.bvh.traverse::<L, _>(&br, t_min, t_max, |first, end, t_max| {
                 for &top in &self.bvh_tops[first..end] {
                     visit_top(top, t_max);
                 }
@@ -482,11 +521,30 @@ impl World {
     /// The fraction of a light's intensity that reaches along `ray` over
     /// `(0, t_max)`: every crossed surface of a transparent blocker
     /// multiplies it by its `kt`, an opaque one stops it (any-hit traversal).
+    #[inline]
     pub fn transmission(&self, ray: &Ray, t_max: f64, scratch: &mut Scratch) -> f64 {
+        match self.isa {
+            Isa::Baseline => self.transmission_in::<F64x2x2>(ray, t_max, scratch),
+            // SAFETY: `Isa::Avx2` is only chosen where the CPU has AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.transmission_avx2(ray, t_max, scratch) },
+        }
+    }
+
+    /// [`World::transmission_in`] compiled with AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn transmission_avx2(&self, ray: &Ray, t_max: f64, scratch: &mut Scratch) -> f64 {
+        self.transmission_in::<super::accel::simd::F64x4>(ray, t_max, scratch)
+    }
+
+    /// [`World::transmission`] with the scene BVH's box tests in lanes `L`.
+    #[inline(always)]
+    fn transmission_in<L: Lanes<4, f64>>(&self, ray: &Ray, t_max: f64, scratch: &mut Scratch) -> f64 {
         let mut s = 1.0;
         let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
         match &self.accel {
-            SceneAccel::Bvh => self.bvh.traverse(&br, 0.0, t_max, |first, end, _| {
+            SceneAccel::Bvh => self.bvh.traverse_any::<L, _>(&br, 0.0, t_max, |first, end, _| {
                 for &top in &self.bvh_tops[first..end] {
                     if self.attenuate_top(top, ray, t_max, scratch, &mut s) {
                         return true;
@@ -646,4 +704,89 @@ fn first_end(intervals: &[Interval], t_min: f64, t_max: f64) -> Option<Hit> {
         return None;
     }
     None
+}
+
+#[cfg(test)]
+mod scene_bvh_tests {
+    use super::*;
+    use crate::render::Accel;
+    use crate::render::sampling::Rng;
+    use crate::scene::{Effects, Light, Material as SceneMaterial, Viewport};
+
+    /// Spheres of random sizes in [-5, 5]^3, a third of them transparent,
+    /// and a floor plane (unbounded).
+    fn spheres(n: usize) -> Scene {
+        let mut rng = Rng::new(21, 0, 0);
+        let mut next = || rng.next_f64();
+        let mut objects: Vec<Object> = (0..n)
+            .map(|i| {
+                let center = DVec3::new(10.0 * next() - 5.0, 10.0 * next() - 5.0, 10.0 * next() - 5.0);
+                let kt = if i % 3 == 0 { 0.5 } else { 0.0 };
+                let material =
+                    SceneMaterial { kd: 0.7, kt, transparent: kt > 0.0, ..SceneMaterial::default() };
+                Object::new(material, Shape::Sphere { center, radius: 0.05 + 0.3 * next() })
+            })
+            .collect();
+        let floor = Shape::Plane { point: DVec3::new(0.0, -6.0, 0.0), normal: DVec3::Y };
+        objects.push(Object::new(SceneMaterial::default(), floor));
+        Scene {
+            viewport: Viewport {
+                height: 3.0,
+                width: 4.0,
+                up: DVec3::Y,
+                vpn: DVec3::Z,
+                eye_vcs: DVec3::new(0.0, 0.0, 12.0),
+                origin: DVec3::ZERO,
+            },
+            effects: Effects::default(),
+            background: DVec3::ZERO,
+            ambient: DVec3::splat(0.2),
+            lights: vec![Light { intensity: DVec3::ONE, position: DVec3::new(3.0, 9.0, 9.0), radius: None }],
+            objects,
+        }
+    }
+
+    /// A ray's nearest hit (`t`, leaf, sub-primitive) and transmission, as bits.
+    type Answer = (Option<(u64, u32, u32)>, u64);
+
+    /// For random rays through the scene.
+    fn answers(world: &World, rays: usize) -> Vec<Answer> {
+        let mut rng = Rng::new(22, 0, 0);
+        let mut next = || rng.next_f64() - 0.5;
+        let mut scratch = Scratch::default();
+        (0..rays)
+            .map(|_| {
+                let o = DVec3::new(14.0 * next(), 14.0 * next(), 14.0 * next());
+                let ray = Ray::new(o, DVec3::new(next(), next(), next()));
+                let hit = world.intersect(&ray, 0.0, f64::INFINITY, &mut scratch);
+                let s = world.transmission(&ray, 20.0, &mut scratch);
+                (hit.map(|h| (h.t.to_bits(), h.leaf, h.sub)), s.to_bits())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn both_builds_of_the_scene_level_agree_with_the_plain_list() {
+        let scene = spheres(2000);
+        let dir = Path::new(".");
+        let mut wide = World::build_with(&scene, dir, false, Accel::Bvh).unwrap();
+        assert!(matches!(wide.accel, SceneAccel::Bvh) && wide.bvh.len() > 500);
+        let list = answers(&World::build_with(&scene, dir, false, Accel::None).unwrap(), 3000);
+        assert!(list.iter().filter(|(hit, _)| hit.is_some()).count() > 1000);
+        assert!(
+            list.iter().filter(|(_, s)| f64::from_bits(*s) > 0.0 && f64::from_bits(*s) < 1.0).count() > 100
+        );
+        let detected = answers(&wide, 3000);
+        wide.isa = Isa::Baseline;
+        let baseline = answers(&wide, 3000);
+        // Bit for bit between the two builds (same operations, no FMA).
+        assert_eq!(detected, baseline);
+        for (got, want) in baseline.iter().zip(&list) {
+            // The same nearest hit as testing every object...
+            assert_eq!(got.0, want.0);
+            // ...and the same transmission up to the order of the factors.
+            let (g, w) = (f64::from_bits(got.1), f64::from_bits(want.1));
+            assert!((g - w).abs() <= 1e-15, "{g} {w}");
+        }
+    }
 }

@@ -159,12 +159,29 @@ impl<R: Real> BoxRay<R> {
 pub const MAX_SAH_DEPTH: u32 = 64;
 /// The traversal stack (far children waiting); depth is bounded above.
 pub const STACK_SIZE: usize = 128;
-/// At most this many primitives per leaf.
-pub const MAX_LEAF: usize = 8;
-/// Nodes of at most this many primitives become leaves without evaluating
-/// splits: binning them costs more build time than the slightly better
-/// leaves save in traversal.
-const MIN_SPLIT: usize = 4;
+/// How large leaves may grow.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Leaves {
+    /// At most this many primitives per leaf.
+    pub max: usize,
+    /// Nodes of at most this many primitives become leaves without
+    /// evaluating splits.
+    pub unsplit: usize,
+}
+
+impl Leaves {
+    /// For triangles: binning nodes of four or fewer costs more build time
+    /// than the slightly better leaves save in traversal.
+    pub const MESH: Leaves = Leaves { max: 8, unsplit: 4 };
+    /// One primitive per leaf, for trees collapsed into a wide BVH whose
+    /// primitives cost far more than a box test: every object then has its
+    /// own box in a node's SIMD test instead of being tested because a
+    /// leaf-mate's box was hit.
+    pub const SINGLE: Leaves = Leaves { max: 1, unsplit: 1 };
+}
+
+/// At most this many primitives per leaf, whatever the [`Leaves`].
+pub const MAX_LEAF: usize = Leaves::MESH.max;
 const BINS: usize = 16;
 /// The cost of a box test relative to one primitive test, for the SAH.
 const TRAVERSAL_COST: f64 = 1.0;
@@ -228,16 +245,23 @@ impl<R: Real> Binning<R> {
 }
 
 impl<R: Real> Bvh<R> {
-    /// Builds over the given boxes. Empty boxes (degenerate input) are kept
-    /// as primitives but never hit. Runs on the current rayon pool.
+    /// Builds over the given boxes with [`Leaves::MESH`]. Empty boxes
+    /// (degenerate input) are kept as primitives but never hit. Runs on the
+    /// current rayon pool.
     pub fn build(boxes: &[Aabb<R>]) -> Bvh<R> {
+        Bvh::build_with(boxes, Leaves::MESH)
+    }
+
+    /// [`Bvh::build`] with the given leaf sizes.
+    pub fn build_with(boxes: &[Aabb<R>], leaves: Leaves) -> Bvh<R> {
+        assert!(1 <= leaves.unsplit && leaves.unsplit <= leaves.max && leaves.max <= MAX_LEAF);
         if boxes.is_empty() {
             return Bvh { nodes: Vec::new(), order: Vec::new() };
         }
         let mut refs: Vec<PrimRef<R>> =
             boxes.par_iter().enumerate().map(|(i, b)| PrimRef { b: *b, index: i as u32 }).collect();
         let bounds = bounds_of(&refs);
-        let nodes = build_par(&mut refs, bounds, 0, 0);
+        let nodes = build_par(&mut refs, bounds, 0, 0, leaves);
         let order = refs.par_iter().map(|r| r.index).collect();
         Bvh { nodes, order }
     }
@@ -356,9 +380,15 @@ type Split<R> = Option<(usize, usize, [Bounds<R>; 2])>;
 /// Decides how to split `refs` (reordering it), given their bounds: `None`
 /// for a leaf. The partition pass also computes both sides' bounds, so a
 /// child never makes a separate pass for its own.
-fn split<R: Real>(refs: &mut [PrimRef<R>], (bounds, cbounds): Bounds<R>, depth: u32) -> Split<R> {
+fn split<R: Real>(
+    refs: &mut [PrimRef<R>],
+    (bounds, cbounds): Bounds<R>,
+    depth: u32,
+    leaves: Leaves,
+) -> Split<R> {
     let n = refs.len();
-    if n <= MIN_SPLIT {
+    let max_leaf = leaves.max;
+    if n <= leaves.unsplit {
         return None;
     }
     let ext =
@@ -378,10 +408,10 @@ fn split<R: Real>(refs: &mut [PrimRef<R>], (bounds, cbounds): Bounds<R>, depth: 
     };
     // All centroids in one point (or an empty subset): SAH cannot separate.
     if ext[widest].partial_cmp(&R::ZERO) != Some(std::cmp::Ordering::Greater) {
-        return if n <= MAX_LEAF { None } else { halves(refs, n / 2, widest) };
+        return if n <= max_leaf { None } else { halves(refs, n / 2, widest) };
     }
     if depth >= MAX_SAH_DEPTH {
-        return if n <= MAX_LEAF { None } else { median(refs, widest) };
+        return if n <= max_leaf { None } else { median(refs, widest) };
     }
     // Bin along the widest centroid axis only (as pbrt-v4 does): a third of
     // the binning work of trying all three, for a tree of nearly the same
@@ -414,10 +444,10 @@ fn split<R: Real>(refs: &mut [PrimRef<R>], (bounds, cbounds): Bounds<R>, depth: 
     let area = bounds.half_area().to_f64();
     let (cost, k) = best;
     if cost == f64::INFINITY {
-        return if n <= MAX_LEAF { None } else { median(refs, widest) };
+        return if n <= max_leaf { None } else { median(refs, widest) };
     }
     let split_cost = TRAVERSAL_COST + if area > 0.0 { cost / area } else { n as f64 };
-    if n <= MAX_LEAF && (n as f64) <= split_cost {
+    if n <= max_leaf && (n as f64) <= split_cost {
         return None;
     }
     // Partition in place (bins 0..=k to the left), growing each side's
@@ -450,32 +480,41 @@ fn build_seq<R: Real>(
     bounds: Bounds<R>,
     base: usize,
     depth: u32,
+    leaves: Leaves,
     nodes: &mut Vec<Node<R>>,
 ) {
     let me = nodes.len();
     nodes.push(Node::leaf(&bounds.0, base, refs.len()));
-    if let Some((mid, axis, [lb, rb])) = split(refs, bounds, depth) {
+    if let Some((mid, axis, [lb, rb])) = split(refs, bounds, depth, leaves) {
         let (left, right) = refs.split_at_mut(mid);
-        build_seq(left, lb, base, depth + 1, nodes);
+        build_seq(left, lb, base, depth + 1, leaves, nodes);
         let second = nodes.len();
-        build_seq(right, rb, base + mid, depth + 1, nodes);
+        build_seq(right, rb, base + mid, depth + 1, leaves, nodes);
         nodes[me] = Node::interior(&bounds.0, second, axis);
     }
 }
 
-fn build_par<R: Real>(refs: &mut [PrimRef<R>], bounds: Bounds<R>, base: usize, depth: u32) -> Vec<Node<R>> {
+fn build_par<R: Real>(
+    refs: &mut [PrimRef<R>],
+    bounds: Bounds<R>,
+    base: usize,
+    depth: u32,
+    leaves: Leaves,
+) -> Vec<Node<R>> {
     let n = refs.len();
     if n < PAR_SUBTREE {
         let mut nodes = Vec::with_capacity(n);
-        build_seq(refs, bounds, base, depth, &mut nodes);
+        build_seq(refs, bounds, base, depth, leaves, &mut nodes);
         return nodes;
     }
-    let Some((mid, axis, [lb, rb])) = split(refs, bounds, depth) else {
+    let Some((mid, axis, [lb, rb])) = split(refs, bounds, depth, leaves) else {
         return vec![Node::leaf(&bounds.0, base, n)];
     };
     let (left, right) = refs.split_at_mut(mid);
-    let (lv, rv) =
-        rayon::join(|| build_par(left, lb, base, depth + 1), || build_par(right, rb, base + mid, depth + 1));
+    let (lv, rv) = rayon::join(
+        || build_par(left, lb, base, depth + 1, leaves),
+        || build_par(right, rb, base + mid, depth + 1, leaves),
+    );
     let second = 1 + lv.len();
     let mut nodes = Vec::with_capacity(1 + lv.len() + rv.len());
     nodes.push(Node::interior(&bounds.0, second, axis));
@@ -544,6 +583,23 @@ pub(super) mod tests {
             check(&bvh, &input);
             assert!(bvh.depth() < STACK_SIZE);
         }
+    }
+
+    #[test]
+    fn single_leaves_hold_one_primitive_each() {
+        for n in [1, 2, 3, 9, 5000] {
+            let input = boxes(n);
+            let bvh = Bvh::build_with(&input, Leaves::SINGLE);
+            check(&bvh, &input);
+            assert!(bvh.nodes.iter().all(|node| node.count <= 1));
+            assert_eq!(bvh.nodes.len(), 2 * n - 1);
+            assert!(bvh.depth() < STACK_SIZE);
+        }
+        // Identical boxes (no SAH split possible) are split at the middle.
+        let same = vec![Aabb { min: [0.0f32; 3], max: [1.0; 3] }; 1000];
+        let bvh = Bvh::build_with(&same, Leaves::SINGLE);
+        check(&bvh, &same);
+        assert!(bvh.nodes.iter().all(|node| node.count <= 1) && bvh.depth() <= 11);
     }
 
     #[test]

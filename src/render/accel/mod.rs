@@ -1,16 +1,17 @@
 //! Acceleration structures: one flat SAH BVH, generic over the scalar type,
-//! and its wide forms for meshes.
+//! and its wide forms.
 //!
 //! The same builder serves two users:
 //! - every polyhedron gets a `Bvh<f32>` over its triangles, collapsed into
 //!   an 8-wide [`wide::Bvh8`] (SIMD box tests, [`simd::Lanes`]); its triangles are
 //!   stored in leaf order, four to a pack, so a leaf reads contiguous memory;
-//! - the scene gets a `Bvh<f64>` over the world bounds of its bounded
-//!   objects (unbounded planes and quadrics are kept in a plain list beside
-//!   it, see [`super::world`]). The scene level stays in `f64` because its
-//!   rays come straight from the integrator in `f64`: a far-away camera and
-//!   a tiny object must not lose the object to the rounding of the ray
-//!   origin to `f32`.
+//! - the scene gets a `Bvh<f64>` with one object per leaf over the world
+//!   bounds of its bounded objects, collapsed into a 4-wide
+//!   [`wide::SceneBvh`] with `f64` lanes (unbounded planes and quadrics are
+//!   kept in a plain list beside it, see [`super::world`]). The scene level
+//!   stays in `f64` because its rays come straight from the integrator in
+//!   `f64`: a far-away camera and a tiny object must not lose the object to
+//!   the rounding of the ray origin to `f32`.
 
 pub mod bvh;
 pub mod octree;

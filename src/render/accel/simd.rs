@@ -197,16 +197,18 @@ mod imp {
 
 pub use imp::F4;
 
-/// `N` lanes as the wide BVH's slab test uses them: the operations of
-/// [`F4`] with the same per-lane semantics, on `N` lanes.
+/// `N` lanes of `R` as the wide BVH's slab test uses them: the operations
+/// of [`F4`] with the same per-lane semantics, on `N` lanes.
 ///
-/// Implemented by [`F4`] (4 lanes), [`F4x2`] (8 lanes as two halves, any
-/// CPU) and, on x86_64, [`F8`] (8 lanes in one AVX register, only for code
-/// compiled with AVX enabled).
-pub trait Lanes<const N: usize>: Copy + Sub<Output = Self> + Mul<Output = Self> {
-    fn load(a: &[f32; N]) -> Self;
-    fn splat(x: f32) -> Self;
-    fn to_array(self) -> [f32; N];
+/// Implemented for `f32` by [`F4`] (4 lanes), [`F4x2`] (8 lanes as two
+/// halves, any CPU) and, on x86_64, [`F8`] (8 lanes in one AVX register,
+/// only for code compiled with AVX enabled); for `f64` by [`F64x2x2`]
+/// (4 lanes as two halves, any CPU) and, on x86_64, [`F64x4`] (4 lanes in
+/// one AVX register, the same restriction as `F8`).
+pub trait Lanes<const N: usize, R = f32>: Copy + Sub<Output = Self> + Mul<Output = Self> {
+    fn load(a: &[R; N]) -> Self;
+    fn splat(x: R) -> Self;
+    fn to_array(self) -> [R; N];
     /// `self < o ? self : o`, lane by lane.
     fn min(self, o: Self) -> Self;
     /// `self > o ? self : o`, lane by lane.
@@ -371,6 +373,313 @@ mod avx {
         #[inline(always)]
         fn le_mask(self, o: F8) -> u32 {
             unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(self.0, o.0)) as u32 }
+        }
+    }
+}
+
+/// Two `f64` lanes: SSE2 on x86_64 (part of its baseline), a plain array
+/// elsewhere; the halves of [`F64x2x2`]. The same per-lane rules as [`F4`]:
+/// `min`/`max` are `a < b ? a : b` and `a > b ? a : b` (`minpd`/`maxpd`).
+#[cfg(target_arch = "x86_64")]
+mod imp64 {
+    use std::arch::x86_64::*;
+
+    #[derive(Clone, Copy, Debug)]
+    #[repr(transparent)]
+    pub struct F64x2(__m128d);
+
+    // SAFETY (every `unsafe` below): SSE2 is part of the x86_64 baseline;
+    // none of the intrinsics touches memory through a pointer.
+    #[allow(unused_unsafe)]
+    impl F64x2 {
+        #[inline(always)]
+        pub fn new(a: [f64; 2]) -> F64x2 {
+            unsafe { F64x2(_mm_set_pd(a[1], a[0])) }
+        }
+        #[inline(always)]
+        pub fn splat(x: f64) -> F64x2 {
+            unsafe { F64x2(_mm_set1_pd(x)) }
+        }
+        #[inline(always)]
+        pub fn to_array(self) -> [f64; 2] {
+            // SAFETY: same size, and every bit pattern is valid for both.
+            unsafe { std::mem::transmute::<__m128d, [f64; 2]>(self.0) }
+        }
+        #[inline(always)]
+        pub fn min(self, o: F64x2) -> F64x2 {
+            unsafe { F64x2(_mm_min_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        pub fn max(self, o: F64x2) -> F64x2 {
+            unsafe { F64x2(_mm_max_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        pub fn select_non_negative(self, a: F64x2, b: F64x2) -> F64x2 {
+            unsafe {
+                let m = _mm_cmpge_pd(self.0, _mm_setzero_pd());
+                F64x2(_mm_or_pd(_mm_and_pd(m, a.0), _mm_andnot_pd(m, b.0)))
+            }
+        }
+        #[inline(always)]
+        pub fn le_mask(self, o: F64x2) -> u32 {
+            unsafe { _mm_movemask_pd(_mm_cmple_pd(self.0, o.0)) as u32 }
+        }
+    }
+
+    impl std::ops::Sub for F64x2 {
+        type Output = F64x2;
+        #[inline(always)]
+        #[allow(unused_unsafe)]
+        fn sub(self, o: F64x2) -> F64x2 {
+            unsafe { F64x2(_mm_sub_pd(self.0, o.0)) }
+        }
+    }
+
+    impl std::ops::Mul for F64x2 {
+        type Output = F64x2;
+        #[inline(always)]
+        #[allow(unused_unsafe)]
+        fn mul(self, o: F64x2) -> F64x2 {
+            unsafe { F64x2(_mm_mul_pd(self.0, o.0)) }
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod imp64 {
+    #[derive(Clone, Copy, Debug)]
+    pub struct F64x2([f64; 2]);
+
+    impl F64x2 {
+        #[inline(always)]
+        fn map(self, o: F64x2, f: impl Fn(f64, f64) -> f64) -> F64x2 {
+            F64x2([f(self.0[0], o.0[0]), f(self.0[1], o.0[1])])
+        }
+        #[inline(always)]
+        pub fn new(a: [f64; 2]) -> F64x2 {
+            F64x2(a)
+        }
+        #[inline(always)]
+        pub fn splat(x: f64) -> F64x2 {
+            F64x2([x; 2])
+        }
+        #[inline(always)]
+        pub fn to_array(self) -> [f64; 2] {
+            self.0
+        }
+        #[inline(always)]
+        pub fn min(self, o: F64x2) -> F64x2 {
+            self.map(o, |a, b| if a < b { a } else { b })
+        }
+        #[inline(always)]
+        pub fn max(self, o: F64x2) -> F64x2 {
+            self.map(o, |a, b| if a > b { a } else { b })
+        }
+        #[inline(always)]
+        pub fn select_non_negative(self, a: F64x2, b: F64x2) -> F64x2 {
+            F64x2(std::array::from_fn(|i| if self.0[i] >= 0.0 { a.0[i] } else { b.0[i] }))
+        }
+        #[inline(always)]
+        pub fn le_mask(self, o: F64x2) -> u32 {
+            (self.0[0] <= o.0[0]) as u32 | (((self.0[1] <= o.0[1]) as u32) << 1)
+        }
+    }
+
+    impl std::ops::Sub for F64x2 {
+        type Output = F64x2;
+        #[inline(always)]
+        fn sub(self, o: F64x2) -> F64x2 {
+            self.map(o, |a, b| a - b)
+        }
+    }
+
+    impl std::ops::Mul for F64x2 {
+        type Output = F64x2;
+        #[inline(always)]
+        fn mul(self, o: F64x2) -> F64x2 {
+            self.map(o, |a, b| a * b)
+        }
+    }
+}
+
+pub use imp64::F64x2;
+
+/// Four `f64` lanes as two [`F64x2`] halves (lanes 0-1, then 2-3): the
+/// scene-level wide BVH on any CPU, with the same results as [`F64x4`].
+#[derive(Clone, Copy, Debug)]
+pub struct F64x2x2(F64x2, F64x2);
+
+impl Sub for F64x2x2 {
+    type Output = F64x2x2;
+    #[inline(always)]
+    fn sub(self, o: F64x2x2) -> F64x2x2 {
+        F64x2x2(self.0 - o.0, self.1 - o.1)
+    }
+}
+
+impl Mul for F64x2x2 {
+    type Output = F64x2x2;
+    #[inline(always)]
+    fn mul(self, o: F64x2x2) -> F64x2x2 {
+        F64x2x2(self.0 * o.0, self.1 * o.1)
+    }
+}
+
+impl Lanes<4, f64> for F64x2x2 {
+    #[inline(always)]
+    fn load(a: &[f64; 4]) -> F64x2x2 {
+        F64x2x2(F64x2::new([a[0], a[1]]), F64x2::new([a[2], a[3]]))
+    }
+    #[inline(always)]
+    fn splat(x: f64) -> F64x2x2 {
+        F64x2x2(F64x2::splat(x), F64x2::splat(x))
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; 4] {
+        let (a, b) = (self.0.to_array(), self.1.to_array());
+        [a[0], a[1], b[0], b[1]]
+    }
+    #[inline(always)]
+    fn min(self, o: F64x2x2) -> F64x2x2 {
+        F64x2x2(self.0.min(o.0), self.1.min(o.1))
+    }
+    #[inline(always)]
+    fn max(self, o: F64x2x2) -> F64x2x2 {
+        F64x2x2(self.0.max(o.0), self.1.max(o.1))
+    }
+    #[inline(always)]
+    fn select_non_negative(self, a: F64x2x2, b: F64x2x2) -> F64x2x2 {
+        F64x2x2(self.0.select_non_negative(a.0, b.0), self.1.select_non_negative(a.1, b.1))
+    }
+    #[inline(always)]
+    fn le_mask(self, o: F64x2x2) -> u32 {
+        self.0.le_mask(o.0) | (self.1.le_mask(o.1) << 2)
+    }
+}
+
+/// Four `f64` lanes in one AVX register.
+///
+/// Only for code compiled with AVX enabled, as [`F8`]: `world::SceneIsa`
+/// is that guarantee for the scene level.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+#[repr(transparent)]
+pub struct F64x4(std::arch::x86_64::__m256d);
+
+// SAFETY (every `unsafe` in the impls of `F64x4`): the intrinsics need AVX,
+// which every user of `F64x4` has checked for (see the type); none of them
+// touches memory except the unaligned load from a valid `&[f64; 4]`.
+#[cfg(target_arch = "x86_64")]
+mod avx64 {
+    use super::{F64x4, Lanes};
+    use std::arch::x86_64::*;
+
+    impl std::ops::Sub for F64x4 {
+        type Output = F64x4;
+        #[inline(always)]
+        fn sub(self, o: F64x4) -> F64x4 {
+            unsafe { F64x4(_mm256_sub_pd(self.0, o.0)) }
+        }
+    }
+
+    impl std::ops::Mul for F64x4 {
+        type Output = F64x4;
+        #[inline(always)]
+        fn mul(self, o: F64x4) -> F64x4 {
+            unsafe { F64x4(_mm256_mul_pd(self.0, o.0)) }
+        }
+    }
+
+    impl Lanes<4, f64> for F64x4 {
+        #[inline(always)]
+        fn load(a: &[f64; 4]) -> F64x4 {
+            unsafe { F64x4(_mm256_loadu_pd(a.as_ptr())) }
+        }
+        #[inline(always)]
+        fn splat(x: f64) -> F64x4 {
+            unsafe { F64x4(_mm256_set1_pd(x)) }
+        }
+        #[inline(always)]
+        fn to_array(self) -> [f64; 4] {
+            // SAFETY: same size, and every bit pattern is valid for both.
+            unsafe { std::mem::transmute::<__m256d, [f64; 4]>(self.0) }
+        }
+        #[inline(always)]
+        fn min(self, o: F64x4) -> F64x4 {
+            unsafe { F64x4(_mm256_min_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn max(self, o: F64x4) -> F64x4 {
+            unsafe { F64x4(_mm256_max_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn select_non_negative(self, a: F64x4, b: F64x4) -> F64x4 {
+            unsafe {
+                let m = _mm256_cmp_pd::<_CMP_GE_OQ>(self.0, _mm256_setzero_pd());
+                F64x4(_mm256_blendv_pd(b.0, a.0, m))
+            }
+        }
+        #[inline(always)]
+        fn le_mask(self, o: F64x4) -> u32 {
+            unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(self.0, o.0)) as u32 }
+        }
+    }
+}
+
+#[cfg(test)]
+mod f64_tests {
+    use super::*;
+
+    /// Every operation of [`Lanes`] on `L`, as bit patterns of lanes.
+    fn lane_results<L: Lanes<4, f64>>(a: [f64; 4], b: [f64; 4]) -> Vec<u64> {
+        let (a, b) = (L::load(&a), L::load(&b));
+        let mut out = Vec::new();
+        for v in [a - b, a * b, a.min(b), a.max(b), a.select_non_negative(b, a), L::splat(-0.0)] {
+            out.extend(v.to_array().map(f64::to_bits));
+        }
+        out.push(a.le_mask(b) as u64);
+        out
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn lane_results_avx(a: [f64; 4], b: [f64; 4]) -> Vec<u64> {
+        lane_results::<F64x4>(a, b)
+    }
+
+    /// The scalar rules (`Node::hit`'s `fmin`/`fmax`, `>= 0`, `<=`) lane by
+    /// lane, NaN and signed zeros included.
+    fn scalar_results(a: [f64; 4], b: [f64; 4]) -> Vec<u64> {
+        use super::super::{fmax, fmin};
+        let lanes =
+            |f: &dyn Fn(f64, f64) -> f64| -> Vec<u64> { (0..4).map(|i| f(a[i], b[i]).to_bits()).collect() };
+        let mut out = Vec::new();
+        out.extend(lanes(&|x, y| x - y));
+        out.extend(lanes(&|x, y| x * y));
+        out.extend(lanes(&fmin));
+        out.extend(lanes(&fmax));
+        out.extend(lanes(&|x, y| if x >= 0.0 { y } else { x }));
+        out.extend([(-0.0f64).to_bits(); 4]);
+        out.push((0..4).fold(0, |m, i| m | (((a[i] <= b[i]) as u64) << i)));
+        out
+    }
+
+    #[test]
+    fn f64_lanes_follow_the_scalar_rules_nan_included() {
+        let nan = f64::NAN;
+        let inf = f64::INFINITY;
+        for (a, b) in [
+            ([1.0, nan, 3.0, -0.0], [2.0, 5.0, nan, 0.0]),
+            ([inf, -2.5, 0.0, 7.0], [-inf, -2.5, -1.0, nan]),
+            ([1e300, -1e-300, 0.1, -inf], [1e10, 1e-300, 0.1 + 1e-17, -inf]),
+        ] {
+            let halves = lane_results::<F64x2x2>(a, b);
+            assert_eq!(halves, scalar_results(a, b), "{a:?} {b:?}");
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above).
+                assert_eq!(unsafe { lane_results_avx(a, b) }, halves);
+            }
         }
     }
 }

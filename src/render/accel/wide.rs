@@ -1,12 +1,14 @@
-//! Wide BVHs collapsed from the binary SAH BVH, for `f32` meshes: 4-wide
-//! (Embree's BVH4; Wald et al. 2008, "Getting rid of packets") and 8-wide
-//! (Embree's BVH8 on AVX machines). One node holds the boxes of up to `N`
-//! children in SoA form, so one SIMD slab test decides all of them, and a
-//! ray visits far fewer nodes than in the binary tree.
+//! Wide BVHs collapsed from the binary SAH BVH: 4-wide (Embree's BVH4;
+//! Wald et al. 2008, "Getting rid of packets") and 8-wide (Embree's BVH8 on
+//! AVX machines), over `f32` boxes for meshes and over `f64` boxes for the
+//! scene level. One node holds the boxes of up to `N` children in SoA form,
+//! so one SIMD slab test decides all of them, and a ray visits far fewer
+//! nodes than in the binary tree.
 //!
 //! Layout invariants:
 //! - the nodes live in one `Vec` in depth-first order, the root first; a
-//!   node is `32 N` bytes (128 or 256), aligned to 64 (whole cache lines);
+//!   node is `32 N` bytes in `f32` (128 or 256), `56 N` in `f64` (rounded
+//!   up to 256 for `N = 4`), aligned to 64 (whole cache lines);
 //! - a child is an interior node (`count == INTERIOR`, `index` a node) or a
 //!   leaf: a run `index .. index + count` of the caller's primitive storage.
 //!   The binary leaves are kept as they are; the caller maps each one to its
@@ -20,7 +22,7 @@
 //!
 //! The traversal is generic over the lane type ([`Lanes`]), so one tree is
 //! walked by SSE on any CPU and by AVX where the CPU has it, with the same
-//! decisions.
+//! decisions; the element type `R` (`f32` by default) is the binary tree's.
 
 use super::Real;
 use super::bvh::{Aabb, BoxRay, Bvh, STACK_SIZE};
@@ -33,11 +35,11 @@ const INTERIOR: u32 = u32::MAX;
 /// Up to `N` children.
 #[repr(C, align(64))]
 #[derive(Clone, Copy, Debug)]
-pub struct WideNode<const N: usize> {
+pub struct WideNode<const N: usize, R = f32> {
     /// `bounds[0][axis]`: the children's minima along `axis`;
     /// `bounds[1][axis]` their maxima (so the near plane is picked by the
     /// ray's direction sign, as in the scalar test).
-    bounds: [[[f32; N]; 3]; 2],
+    bounds: [[[R; N]; 3]; 2],
     /// Interior: the child node. Leaf: its first primitive (leaf order).
     index: [u32; N],
     /// [`INTERIOR`], or the leaf's primitive count (0 for an unused lane).
@@ -55,9 +57,9 @@ pub struct WideRay<L> {
 
 impl<L> WideRay<L> {
     #[inline(always)]
-    pub fn new<const N: usize>(r: &BoxRay<f32>) -> WideRay<L>
+    pub fn new<const N: usize, R: Real>(r: &BoxRay<R>) -> WideRay<L>
     where
-        L: Lanes<N>,
+        L: Lanes<N, R>,
     {
         WideRay {
             o: r.o.map(L::splat),
@@ -67,30 +69,30 @@ impl<L> WideRay<L> {
     }
 }
 
-impl<const N: usize> WideNode<N> {
+impl<const N: usize, R: Real> WideNode<N, R> {
     /// The slab test of [`super::Node::hit`] on `N` boxes at once (the same
     /// operations in the same order, so the same decisions): a mask of the
     /// children hit and their entry distances.
     #[inline(always)]
-    fn hit<L: Lanes<N>>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
+    fn hit<L: Lanes<N, R>>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
         let b = &self.bounds;
         let slab = |a: usize, side: usize| (L::load(&b[side][a]) - r.o[a]) * r.inv_d[a];
         let (nx, ny, nz) = (r.near[0], r.near[1], r.near[2]);
         let near = slab(0, nx).max(slab(1, ny).max(slab(2, nz).max(t_min)));
         let far = slab(0, 1 - nx).min(slab(1, 1 - ny).min(slab(2, 1 - nz)));
         let widened = far.select_non_negative(
-            far * L::splat(1.0 + f32::SLAB_SLACK),
-            far * L::splat(1.0 - f32::SLAB_SLACK),
+            far * L::splat(R::ONE + R::SLAB_SLACK),
+            far * L::splat(R::ONE - R::SLAB_SLACK),
         );
         let far = widened.min(t_max);
         (near.le_mask(far), near)
     }
 }
 
-/// An `N`-wide BVH over the primitives of a binary [`Bvh`].
+/// An `N`-wide BVH over the primitives of a binary [`Bvh`], with boxes in `R`.
 #[derive(Clone, Debug, Default)]
-pub struct WideBvh<const N: usize> {
-    nodes: Vec<WideNode<N>>,
+pub struct WideBvh<const N: usize, R = f32> {
+    nodes: Vec<WideNode<N, R>>,
 }
 
 /// Four children per node: traversed with [`super::simd::F4`].
@@ -98,20 +100,23 @@ pub type Bvh4 = WideBvh<4>;
 /// Eight children per node: traversed with [`super::simd::F8`] (AVX) or
 /// [`super::simd::F4x2`].
 pub type Bvh8 = WideBvh<8>;
+/// The scene level: four children per node in `f64`, traversed with
+/// [`super::simd::F64x4`] (AVX) or [`super::simd::F64x2x2`].
+pub type SceneBvh = WideBvh<4, f64>;
 
 /// A child during the collapse: a node of the binary tree.
-struct Child {
+struct Child<R> {
     node: usize,
-    half_area: f32,
+    half_area: R,
 }
 
-impl<const N: usize> WideBvh<N> {
+impl<const N: usize, R: Real> WideBvh<N, R> {
     /// Collapses a binary tree: each wide node takes the binary node's two
     /// children, then repeatedly opens the interior child of largest area
     /// (the one a ray is most likely to enter) until it has `N`.
     /// `leaf(first, count)` gives the run a binary leaf of primitives
     /// `first .. first + count` (leaf order) becomes.
-    pub fn collapse(bvh: &Bvh<f32>, leaf: impl Fn(u32, u32) -> (u32, u32)) -> WideBvh<N> {
+    pub fn collapse(bvh: &Bvh<R>, leaf: impl Fn(u32, u32) -> (u32, u32)) -> WideBvh<N, R> {
         let mut nodes = Vec::with_capacity(bvh.nodes.len() / (N - 1) + 1);
         if !bvh.nodes.is_empty() {
             collapse_into(bvh, 0, &leaf, &mut nodes);
@@ -130,7 +135,7 @@ impl<const N: usize> WideBvh<N> {
 
     /// The depth of the deepest leaf (root node = 1).
     pub fn depth(&self) -> usize {
-        fn rec<const N: usize>(nodes: &[WideNode<N>], i: usize) -> usize {
+        fn rec<const N: usize, R>(nodes: &[WideNode<N, R>], i: usize) -> usize {
             let n = &nodes[i];
             1 + (0..N)
                 .filter(|&k| n.count[k] == INTERIOR)
@@ -164,9 +169,9 @@ impl<const N: usize> WideBvh<N> {
     /// tests primitives `first..end` in leaf order, may shrink `t_max`
     /// (closest hit) and returns `true` to stop.
     #[inline(always)]
-    pub fn traverse<L: Lanes<N>, F>(&self, ray: &BoxRay<f32>, t_min: f32, t_max: f32, leaf: F)
+    pub fn traverse<L: Lanes<N, R>, F>(&self, ray: &BoxRay<R>, t_min: R, t_max: R, leaf: F)
     where
-        F: FnMut(usize, usize, &mut f32) -> bool,
+        F: FnMut(usize, usize, &mut R) -> bool,
     {
         self.walk::<L, true, F>(ray, t_min, t_max, leaf)
     }
@@ -175,22 +180,22 @@ impl<const N: usize> WideBvh<N> {
     /// distance: for queries that want every hit or any hit, where the
     /// order does not matter (shadow rays, crossing lists).
     #[inline(always)]
-    pub fn traverse_any<L: Lanes<N>, F>(&self, ray: &BoxRay<f32>, t_min: f32, t_max: f32, leaf: F)
+    pub fn traverse_any<L: Lanes<N, R>, F>(&self, ray: &BoxRay<R>, t_min: R, t_max: R, leaf: F)
     where
-        F: FnMut(usize, usize, &mut f32) -> bool,
+        F: FnMut(usize, usize, &mut R) -> bool,
     {
         self.walk::<L, false, F>(ray, t_min, t_max, leaf)
     }
 
     #[inline(always)]
-    fn walk<L: Lanes<N>, const ORDERED: bool, F>(
+    fn walk<L: Lanes<N, R>, const ORDERED: bool, F>(
         &self,
-        ray: &BoxRay<f32>,
-        t_min: f32,
-        mut t_max: f32,
+        ray: &BoxRay<R>,
+        t_min: R,
+        mut t_max: R,
         mut leaf: F,
     ) where
-        F: FnMut(usize, usize, &mut f32) -> bool,
+        F: FnMut(usize, usize, &mut R) -> bool,
     {
         const { assert!(N <= 8, "the stack holds 7 waiting children per level") };
         if self.nodes.is_empty() {
@@ -202,7 +207,7 @@ impl<const N: usize> WideBvh<N> {
         // stack needs no initialisation: zeroing several kB per ray would
         // cost a noticeable part of a primary ray. `N - 1` children wait
         // per level at most; the size is a bound for both widths.
-        let mut stack: [MaybeUninit<(f32, u32, u32)>; 7 * STACK_SIZE] =
+        let mut stack: [MaybeUninit<(R, u32, u32)>; 7 * STACK_SIZE] =
             [const { MaybeUninit::uninit() }; 7 * STACK_SIZE];
         let mut sp = 0usize;
         let (mut index, mut count) = (0u32, INTERIOR);
@@ -224,7 +229,7 @@ impl<const N: usize> WideBvh<N> {
                     // Nothing hit: take a waiting child below.
                 } else if rest == 0 {
                     // One child hit (the common case deep in the tree).
-                    let k = mask.trailing_zeros() as usize;
+                    let k = lowest_lane::<N>(mask);
                     (index, count) = (node.index[k], node.count[k]);
                     continue;
                 } else if !ORDERED {
@@ -290,17 +295,34 @@ impl<const N: usize> WideBvh<N> {
     }
 }
 
+/// The lowest set lane of a non-zero `mask`, found by a chain of branches
+/// rather than by `trailing_zeros`. The branches are predicted, so the load
+/// of the chosen child's index, and then of the child node, can start while
+/// the slab test that produced `mask` is still running; with
+/// `trailing_zeros` the address waits for the test, and the walk runs one
+/// node test after another with nothing to overlap (the binary tree's
+/// traversal never had this wait: its next node is `index + 1` or `offset`
+/// behind a predicted branch).
+#[inline(always)]
+fn lowest_lane<const N: usize>(mask: u32) -> usize {
+    let mut k = 0;
+    while k + 1 < N && mask & (1 << k) == 0 {
+        k += 1;
+    }
+    k
+}
+
 /// Appends the wide node for binary node `root` (interior or, for a tree
 /// that is a single leaf, a leaf) and its subtree; returns its index.
-fn collapse_into<const N: usize>(
-    bvh: &Bvh<f32>,
+fn collapse_into<const N: usize, R: Real>(
+    bvh: &Bvh<R>,
     root: usize,
     leaf: &impl Fn(u32, u32) -> (u32, u32),
-    out: &mut Vec<WideNode<N>>,
+    out: &mut Vec<WideNode<N, R>>,
 ) -> u32 {
     let nodes = &bvh.nodes;
     let child = |node: usize| Child { node, half_area: nodes[node].aabb().half_area() };
-    let mut children: [Child; N] = std::array::from_fn(|_| child(root));
+    let mut children: [Child<R>; N] = std::array::from_fn(|_| child(root));
     let mut len = 1;
     if nodes[root].count == 0 {
         children[0] = child(root + 1);
@@ -326,14 +348,14 @@ fn collapse_into<const N: usize>(
         len += 1;
     }
     let me = out.len();
-    let mut min = [[f32::INFINITY; N]; 3];
-    let mut max = [[f32::NEG_INFINITY; N]; 3];
+    let mut min = [[R::INFINITY; N]; 3];
+    let mut max = [[R::NEG_INFINITY; N]; 3];
     out.push(WideNode { bounds: [min, max], index: [0; N], count: [0; N] });
     let mut index = [0u32; N];
     let mut count = [0u32; N];
     for (k, c) in children[..len].iter().enumerate() {
         let n = &nodes[c.node];
-        let b: Aabb<f32> = n.aabb();
+        let b: Aabb<R> = n.aabb();
         for a in 0..3 {
             min[a][k] = b.min[a];
             max[a][k] = b.max[a];
@@ -469,6 +491,116 @@ mod tests {
         }
         for got in walks {
             assert!(got.len() <= input.len() && got.iter().all(|&i| i < input.len()), "{got:?}");
+        }
+    }
+
+    /// The boxes of [`boxes`] in `f64`, translated far from the origin, where
+    /// `f32` could no longer tell them apart.
+    fn far_boxes(n: usize, seed: u64) -> Vec<Aabb<f64>> {
+        let far = 1.0e5;
+        boxes(n, seed)
+            .iter()
+            .map(|b| Aabb {
+                min: b.min.map(|x| x as f64 * 1e-4 + far),
+                max: b.max.map(|x| x as f64 * 1e-4 + far),
+            })
+            .collect()
+    }
+
+    /// The primitives of every leaf an `f64` walk visits, sorted.
+    fn visited_f64<L: Lanes<4, f64>>(wide: &SceneBvh, ray: &BoxRay<f64>, ordered: bool) -> Vec<usize> {
+        let mut out = Vec::new();
+        let leaf = |first, end, _: &mut f64| {
+            out.extend(first..end);
+            false
+        };
+        if ordered {
+            wide.traverse::<L, _>(ray, 0.0, f64::INFINITY, leaf);
+        } else {
+            wide.traverse_any::<L, _>(ray, 0.0, f64::INFINITY, leaf);
+        }
+        out.sort();
+        out
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn visited_f64_avx(wide: &SceneBvh, ray: &BoxRay<f64>, ordered: bool) -> Vec<usize> {
+        visited_f64::<super::super::simd::F64x4>(wide, ray, ordered)
+    }
+
+    #[test]
+    fn the_f64_scene_tree_reaches_the_same_boxes_as_the_binary_tree() {
+        use super::super::bvh::Leaves;
+        use super::super::simd::F64x2x2;
+        let input = far_boxes(3000, 42);
+        for leaves in [Leaves::MESH, Leaves::SINGLE] {
+            let bvh = Bvh::build_with(&input, leaves);
+            let wide = SceneBvh::collapse(&bvh, |first, count| (first, count));
+            let mut seen = vec![0u32; input.len()];
+            for (first, count) in wide.leaves() {
+                seen[first..first + count].iter_mut().for_each(|s| *s += 1);
+            }
+            assert!(seen.iter().all(|&s| s == 1));
+            let mut rng = crate::render::sampling::Rng::new(11, 0, 0);
+            let mut next = || rng.next_f64() - 0.5;
+            let mut found = 0;
+            for _ in 0..300 {
+                // Origins around the cluster (1e-3 across, 1e5 from the origin).
+                let o = [1.0e5 + 2e-3 * next(), 1.0e5 + 2e-3 * next(), 1.0e5 + 2e-3 * next()];
+                let ray = BoxRay::new(o, [next(), next(), next()]);
+                let mut binary = Vec::new();
+                bvh.traverse(&ray, 0.0, f64::INFINITY, |first, end, _| {
+                    binary.extend(first..end);
+                    false
+                });
+                binary.sort();
+                // The same leaves: a wide child's box is a binary leaf's box,
+                // tested with the same operations.
+                for ordered in [true, false] {
+                    assert_eq!(binary, visited_f64::<F64x2x2>(&wide, &ray, ordered));
+                    #[cfg(target_arch = "x86_64")]
+                    if std::is_x86_feature_detected!("avx2") {
+                        // SAFETY: the CPU has AVX2 (checked just above).
+                        assert_eq!(binary, unsafe { visited_f64_avx(&wide, &ray, ordered) });
+                    }
+                }
+                found += binary.len();
+            }
+            assert!(found > 100, "{found}");
+        }
+    }
+
+    #[test]
+    fn the_ordered_f64_walk_stops_at_the_nearest_hit() {
+        use super::super::bvh::Leaves;
+        use super::super::simd::F64x2x2;
+        let input = far_boxes(2000, 3);
+        let bvh = Bvh::build_with(&input, Leaves::SINGLE);
+        let wide = SceneBvh::collapse(&bvh, |first, count| (first, count));
+        let node =
+            |b: &Aabb<f64>| super::super::Node { bounds: [b.min, b.max], offset: 0, count: 1, axis: 0 };
+        let mut rng = crate::render::sampling::Rng::new(12, 0, 0);
+        let mut next = || rng.next_f64() - 0.5;
+        for _ in 0..300 {
+            let o = [1.0e5 + 2e-3 * next(), 1.0e5 + 2e-3 * next(), 1.0e5 + 2e-3 * next()];
+            let ray = BoxRay::new(o, [next(), next(), next()]);
+            // Brute force: the nearest entry over all boxes.
+            let want = input
+                .iter()
+                .filter_map(|b| node(b).hit(&ray, 0.0, f64::INFINITY))
+                .fold(f64::INFINITY, f64::min);
+            let mut got = f64::INFINITY;
+            wide.traverse::<F64x2x2, _>(&ray, 0.0, f64::INFINITY, |first, end, t_max| {
+                for i in first..end {
+                    if let Some(t) = node(&input[bvh.order[i] as usize]).hit(&ray, 0.0, *t_max) {
+                        got = got.min(t);
+                        *t_max = got;
+                    }
+                }
+                false
+            });
+            assert_eq!(got.to_bits(), want.to_bits());
         }
     }
 }

@@ -559,8 +559,8 @@ impl Lanes<4, f64> for F64x2x2 {
 
 /// Four `f64` lanes in one AVX register.
 ///
-/// Only for code compiled with AVX enabled, as [`F8`]: `world::SceneIsa`
-/// is that guarantee for the scene level.
+/// Only for code compiled with AVX enabled, as [`F8`]: `World::isa`
+/// (a `polyhedron::Isa`) is that guarantee for the scene level.
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy, Debug)]
 #[repr(transparent)]

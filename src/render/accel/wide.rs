@@ -229,7 +229,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                     // Nothing hit: take a waiting child below.
                 } else if rest == 0 {
                     // One child hit (the common case deep in the tree).
-                    let k = lowest_lane::<N>(mask);
+                    let k = only_lane::<N>(mask);
                     (index, count) = (node.index[k], node.count[k]);
                     continue;
                 } else if !ORDERED {
@@ -295,18 +295,20 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
     }
 }
 
-/// The lowest set lane of a non-zero `mask`, found by a chain of branches
-/// rather than by `trailing_zeros`. The branches are predicted, so the load
-/// of the chosen child's index, and then of the child node, can start while
-/// the slab test that produced `mask` is still running; with
+/// The lane of a `mask` with exactly one bit set, found by a chain of
+/// branches rather than by `trailing_zeros`. The branches are predicted, so
+/// the load of the child's index, and then of the child node, can start
+/// while the slab test that produced `mask` is still running; with
 /// `trailing_zeros` the address waits for the test, and the walk runs one
 /// node test after another with nothing to overlap (the binary tree's
 /// traversal never had this wait: its next node is `index + 1` or `offset`
-/// behind a predicted branch).
+/// behind a predicted branch). Compared with the powers of two rather than
+/// testing bits: LLVM turned the last bit test into a branch-free `adc`,
+/// which brought part of the wait back (spheres-10k trace 332 -> 375 ms).
 #[inline(always)]
-fn lowest_lane<const N: usize>(mask: u32) -> usize {
+fn only_lane<const N: usize>(mask: u32) -> usize {
     let mut k = 0;
-    while k + 1 < N && mask & (1 << k) == 0 {
+    while k + 1 < N && mask != 1 << k {
         k += 1;
     }
     k

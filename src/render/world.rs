@@ -445,12 +445,20 @@ impl World {
         };
         let mut visit = |object: u32, t_max: &mut f64| visit_top(self.objects[object as usize], t_max);
         match &self.accel {
-            SceneAccel::Bvh => self.bvh.traverse::<L, _>(&br, t_min, t_max, |first, end, t_max| {
-                for &top in &self.bvh_tops[first..end] {
-                    visit_top(top, t_max);
-                }
-                false
-            }),
+            // The leaf steps are inlined by force: left to LLVM, the AVX
+            // build called them (whitted's trace 796 -> 716 ms inlined).
+            SceneAccel::Bvh => self.bvh.traverse::<L, _>(
+                &br,
+                t_min,
+                t_max,
+                #[inline(always)]
+                |first, end, t_max| {
+                    for &top in &self.bvh_tops[first..end] {
+                        visit_top(top, t_max);
+                    }
+                    false
+                },
+            ),
             SceneAccel::Octree(tree) => {
                 // `visit` holds `scratch`, and the traversal needs its
                 // mailbox: the same step with the mailbox taken out.
@@ -544,14 +552,20 @@ impl World {
         let mut s = 1.0;
         let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
         match &self.accel {
-            SceneAccel::Bvh => self.bvh.traverse_any::<L, _>(&br, 0.0, t_max, |first, end, _| {
-                for &top in &self.bvh_tops[first..end] {
-                    if self.attenuate_top(top, ray, t_max, scratch, &mut s) {
-                        return true;
+            SceneAccel::Bvh => self.bvh.traverse_any::<L, _>(
+                &br,
+                0.0,
+                t_max,
+                #[inline(always)]
+                |first, end, _| {
+                    for &top in &self.bvh_tops[first..end] {
+                        if self.attenuate_top(top, ray, t_max, scratch, &mut s) {
+                            return true;
+                        }
                     }
-                }
-                false
-            }),
+                    false
+                },
+            ),
             SceneAccel::Octree(tree) => {
                 // The traversal hands out an object in several leaves once,
                 // so it attenuates once.

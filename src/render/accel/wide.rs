@@ -305,8 +305,14 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
 /// behind a predicted branch). Compared with the powers of two rather than
 /// testing bits: LLVM turned the last bit test into a branch-free `adc`,
 /// which brought part of the wait back (spheres-10k trace 332 -> 375 ms).
+/// Eight lanes keep `trailing_zeros`: there LLVM compiles the chain to
+/// `tzcnt` and a `cmov` anyway, which only adds instructions to the mesh
+/// walk.
 #[inline(always)]
 fn only_lane<const N: usize>(mask: u32) -> usize {
+    if N > 4 {
+        return mask.trailing_zeros() as usize;
+    }
     let mut k = 0;
     while k + 1 < N && mask != 1 << k {
         k += 1;

@@ -437,3 +437,85 @@ mod tests {
         }
     }
 }
+
+/// A comparison the wide slab test needs beside [`Lanes`]: with it, the
+/// test's `near <= min(far, t_max)` (where a NaN `far` gives `t_max`)
+/// becomes `!(near > far) && near <= t_max`, two independent comparisons
+/// instead of a `min` followed by a comparison on the far distance's chain
+/// of dependent operations.
+pub trait NotGreater<const N: usize>: Lanes<N> {
+    /// Bit `i` set where lane `i` of `self > o` is false (so also where
+    /// either is NaN).
+    fn not_gt_mask(self, o: Self) -> u32;
+    /// Bit `i` set where lane `i` of `self == o` (so never where either is
+    /// NaN).
+    fn eq_mask(self, o: Self) -> u32;
+}
+
+impl NotGreater<4> for F4 {
+    #[inline(always)]
+    fn not_gt_mask(self, o: F4) -> u32 {
+        self.gt(o).bits() ^ 0b1111
+    }
+    #[inline(always)]
+    fn eq_mask(self, o: F4) -> u32 {
+        self.eq(o).bits()
+    }
+}
+
+impl NotGreater<8> for F4x2 {
+    #[inline(always)]
+    fn not_gt_mask(self, o: F4x2) -> u32 {
+        self.0.not_gt_mask(o.0) | (self.1.not_gt_mask(o.1) << 4)
+    }
+    #[inline(always)]
+    fn eq_mask(self, o: F4x2) -> u32 {
+        self.0.eq_mask(o.0) | (self.1.eq_mask(o.1) << 4)
+    }
+}
+
+// SAFETY: as for the other impls of `F8` (AVX is checked by every user).
+#[cfg(target_arch = "x86_64")]
+impl NotGreater<8> for F8 {
+    #[inline(always)]
+    fn not_gt_mask(self, o: F8) -> u32 {
+        use std::arch::x86_64::*;
+        unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_NGT_UQ>(self.0, o.0)) as u32 }
+    }
+    #[inline(always)]
+    fn eq_mask(self, o: F8) -> u32 {
+        use std::arch::x86_64::*;
+        unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, o.0)) as u32 }
+    }
+}
+
+#[cfg(test)]
+mod not_greater_tests {
+    use super::*;
+
+    fn not_gt<L: NotGreater<8>>(a: [f32; 8], b: [f32; 8]) -> u32 {
+        L::load(&a).not_gt_mask(L::load(&b))
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn not_gt_avx(a: [f32; 8], b: [f32; 8]) -> u32 {
+        not_gt::<F8>(a, b)
+    }
+
+    #[test]
+    fn not_greater_is_true_where_greater_is_false_nan_included() {
+        let nan = f32::NAN;
+        let a = [1.0, nan, 3.0, -0.0, f32::INFINITY, -2.5, 0.0, 7.0];
+        let b = [2.0, 5.0, nan, 0.0, -f32::INFINITY, -2.5, -1.0, 7.0];
+        let not_greater = |i: usize| a[i].partial_cmp(&b[i]) != Some(std::cmp::Ordering::Greater);
+        let want = (0..8).fold(0, |m, i| m | (u32::from(not_greater(i)) << i));
+        assert_eq!(want, 0b1010_1111);
+        assert_eq!(not_gt::<F4x2>(a, b), want);
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            assert_eq!(unsafe { not_gt_avx(a, b) }, want);
+        }
+    }
+}

@@ -24,7 +24,7 @@
 
 use super::Real;
 use super::bvh::{Aabb, BoxRay, Bvh, STACK_SIZE};
-use super::simd::Lanes;
+use super::simd::{Lanes, NotGreater};
 use std::mem::MaybeUninit;
 
 /// The `count` of a child that is an interior node.
@@ -68,23 +68,61 @@ impl<L> WideRay<L> {
 }
 
 impl<const N: usize> WideNode<N> {
-    /// The slab test of [`super::Node::hit`] on `N` boxes at once (the same
-    /// operations in the same order, so the same decisions): a mask of the
-    /// children hit and their entry distances.
+    /// The slab test of [`super::Node::hit`] on `N` boxes at once, with
+    /// the same decisions: a mask of the children hit and their entry
+    /// distances.
+    ///
+    /// The traversal waits for this result at every node, so its latency
+    /// is what a ray's time is made of. The scalar test's order of
+    /// operations (kept exactly, for NaN slabs and the widened far
+    /// distance) is a longer chain than a box test needs: the result is
+    /// taken from a shorter one, the nearest entry as two levels of `max`
+    /// and the far distance not widened, which gives the same mask and the
+    /// same entry distances unless a slab is NaN or an entry lies within
+    /// the widening of the far distance. The exact test runs beside it and
+    /// is only compared with it, in a branch that almost never goes the
+    /// other way, so the processor goes on with the short result at once
+    /// and checks it later.
     #[inline(always)]
-    fn hit<L: Lanes<N>>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
+    fn hit<L: NotGreater<N>>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
         let b = &self.bounds;
         let slab = |a: usize, side: usize| (L::load(&b[side][a]) - r.o[a]) * r.inv_d[a];
         let (nx, ny, nz) = (r.near[0], r.near[1], r.near[2]);
-        let near = slab(0, nx).max(slab(1, ny).max(slab(2, nz).max(t_min)));
-        let far = slab(0, 1 - nx).min(slab(1, 1 - ny).min(slab(2, 1 - nz)));
-        let widened = far.select_non_negative(
-            far * L::splat(1.0 + f32::SLAB_SLACK),
-            far * L::splat(1.0 - f32::SLAB_SLACK),
-        );
-        let far = widened.min(t_max);
-        (near.le_mask(far), near)
+        let (x0, y0, z0) = (slab(0, nx), slab(1, ny), slab(2, nz));
+        let (x1, y1, z1) = (slab(0, 1 - nx), slab(1, 1 - ny), slab(2, 1 - nz));
+        let near = x0.max(y0.max(z0.max(t_min)));
+        let far = x1.min(y1.min(z1));
+        // The scalar test's `far >= 0 ? far (1 + s) : far (1 - s)` is the
+        // larger of the two products (equal at 0 and infinity, NaN for a
+        // NaN `far`, bit for bit). Then `near <= min(far, t_max)`, where
+        // `min` gives `t_max` for a NaN `far`, is
+        // `!(near > far) && near <= t_max`.
+        let widened = (far * L::splat(1.0 + f32::SLAB_SLACK)).max(far * L::splat(1.0 - f32::SLAB_SLACK));
+        let exact = near.not_gt_mask(widened) & near.le_mask(t_max);
+        // Without NaNs `max` is associative (up to the sign of a zero,
+        // which no comparison sees), and the widening only moves `far` by
+        // a few units in the last place.
+        let short_near = x0.max(y0).max(z0.max(t_min));
+        let short = short_near.not_gt_mask(far) & short_near.le_mask(t_max);
+        // With equal entries, a child the short test hits the exact one
+        // hits too (`far <= widened`); the check is written as that
+        // inclusion, not as an equality, which the compiler would use to
+        // take the exact mask on the common path and wait for it.
+        if exact & !short != 0 || short_near.eq_mask(near) != (1 << N) - 1 {
+            cold();
+            return (exact, near);
+        }
+        (short, short_near)
     }
+}
+
+/// Marks the rare branch of [`WideNode::hit`] as a branch (a call the
+/// compiler must keep conditional, so it cannot turn the choice of result
+/// into a select that waits for both).
+#[cold]
+#[inline(never)]
+fn cold() {
+    std::hint::black_box(());
 }
 
 /// An `N`-wide BVH over the primitives of a binary [`Bvh`].
@@ -164,7 +202,7 @@ impl<const N: usize> WideBvh<N> {
     /// tests primitives `first..end` in leaf order, may shrink `t_max`
     /// (closest hit) and returns `true` to stop.
     #[inline(always)]
-    pub fn traverse<L: Lanes<N>, F>(&self, ray: &BoxRay<f32>, t_min: f32, t_max: f32, leaf: F)
+    pub fn traverse<L: NotGreater<N>, F>(&self, ray: &BoxRay<f32>, t_min: f32, t_max: f32, leaf: F)
     where
         F: FnMut(usize, usize, &mut f32) -> bool,
     {
@@ -175,7 +213,7 @@ impl<const N: usize> WideBvh<N> {
     /// distance: for queries that want every hit or any hit, where the
     /// order does not matter (shadow rays, crossing lists).
     #[inline(always)]
-    pub fn traverse_any<L: Lanes<N>, F>(&self, ray: &BoxRay<f32>, t_min: f32, t_max: f32, leaf: F)
+    pub fn traverse_any<L: NotGreater<N>, F>(&self, ray: &BoxRay<f32>, t_min: f32, t_max: f32, leaf: F)
     where
         F: FnMut(usize, usize, &mut f32) -> bool,
     {
@@ -183,7 +221,7 @@ impl<const N: usize> WideBvh<N> {
     }
 
     #[inline(always)]
-    fn walk<L: Lanes<N>, const ORDERED: bool, F>(
+    fn walk<L: NotGreater<N>, const ORDERED: bool, F>(
         &self,
         ray: &BoxRay<f32>,
         t_min: f32,
@@ -228,14 +266,19 @@ impl<const N: usize> WideBvh<N> {
                     (index, count) = (node.index[k], node.count[k]);
                     continue;
                 } else if !ORDERED {
+                    // The highest lane next, the others waiting in lane order
+                    // (the order of pushing them all and popping the top).
                     let near = near.to_array();
-                    let mut lanes = mask;
+                    let top = 31 - mask.leading_zeros() as usize;
+                    let mut lanes = mask ^ (1 << top);
                     while lanes != 0 {
                         let k = lanes.trailing_zeros() as usize;
                         lanes &= lanes - 1;
                         stack[sp] = MaybeUninit::new((near[k], node.index[k], node.count[k]));
                         sp += 1;
                     }
+                    (index, count) = (node.index[top], node.count[top]);
+                    continue;
                 } else if rest & rest.wrapping_sub(1) == 0 {
                     // Two children hit: nearer first (on a tie the later
                     // lane, as the general sort below has it).
@@ -404,7 +447,7 @@ mod tests {
         assert!(found > 100, "{found}");
     }
 
-    fn visited<const N: usize, L: Lanes<N>>(
+    fn visited<const N: usize, L: NotGreater<N>>(
         wide: &WideBvh<N>,
         ray: &BoxRay<f32>,
         ordered: bool,

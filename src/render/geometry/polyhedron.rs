@@ -9,7 +9,7 @@
 //! `f64` on the triangle's plane (see [`Mesh::refine`]).
 
 use super::triangle::{self, Tri4, WoopRay, WoopRay4};
-use crate::render::accel::simd::{F4, F4x2, Lanes};
+use crate::render::accel::simd::{F4, F4x2, NotGreater};
 use crate::render::accel::wide::Bvh8;
 use crate::render::accel::{Aabb, BoxRay, Bvh, Real};
 use crate::scene::Polyhedron;
@@ -105,13 +105,25 @@ fn starts_on(tri: &[[f32; 3]; 3], o: DVec3, d: DVec3, t: f32, skin: Option<f64>)
     // reach of it: farther hits (every hit of a ray from elsewhere, as a
     // rule) are not the start face, and skip the plane test.
     let t = t as f64;
+    let n = (b - a).cross(c - a);
+    let off = t * d.dot(n).abs();
+    let tolerance = skin + 8.0 * f32::EPSILON as f64 * reach;
+    // The plane test below (`off / |n| <= tolerance`) squared, without its
+    // square root and division, where it fails by a margin far above their
+    // rounding (every hit away from the origin): the same decision for a
+    // fraction of the latency, which the traversal waits for (the hit
+    // shrinks its `t_max`). A squared side that underflows, or a NaN, goes
+    // to the exact test.
+    let limit = tolerance * tolerance * n.length_squared();
+    if limit >= f64::MIN_POSITIVE && off * off > limit * (1.0 + 1e-9) {
+        return false;
+    }
     let far = 2.0 * reach + skin;
     if t * t * d.length_squared() > far * far {
         return false;
     }
-    let n = (b - a).cross(c - a);
     let len = n.length();
-    len > 0.0 && t * d.dot(n).abs() / len <= skin + 8.0 * f32::EPSILON as f64 * reach
+    len > 0.0 && off / len <= tolerance
 }
 
 impl Mesh {
@@ -236,7 +248,7 @@ impl Mesh {
 
     /// The traversal, with the 8-wide box tests in lanes `L`.
     #[inline(always)]
-    fn candidates<L: Lanes<8>, const ORDERED: bool>(
+    fn candidates<L: NotGreater<8>, const ORDERED: bool>(
         &self,
         o: DVec3,
         d: DVec3,

@@ -275,6 +275,7 @@ impl<const N: usize> WideBvh<N> {
                         let k = lanes.trailing_zeros() as usize;
                         lanes &= lanes - 1;
                         stack[sp] = MaybeUninit::new((near[k], node.index[k], node.count[k]));
+                        self.prefetch(node.index[k], node.count[k]);
                         sp += 1;
                     }
                     (index, count) = (node.index[top], node.count[top]);
@@ -287,6 +288,7 @@ impl<const N: usize> WideBvh<N> {
                     let b = rest.trailing_zeros() as usize;
                     let (first, second) = if near[b] <= near[a] { (b, a) } else { (a, b) };
                     stack[sp] = MaybeUninit::new((near[second], node.index[second], node.count[second]));
+                    self.prefetch(node.index[second], node.count[second]);
                     sp += 1;
                     (index, count) = (node.index[first], node.count[first]);
                     continue;
@@ -308,6 +310,7 @@ impl<const N: usize> WideBvh<N> {
                             j -= 1;
                         }
                         stack[j] = MaybeUninit::new((entry, node.index[k], node.count[k]));
+                        self.prefetch(node.index[k], node.count[k]);
                         sp += 1;
                     }
                     sp -= 1;
@@ -329,6 +332,34 @@ impl<const N: usize> WideBvh<N> {
                     break;
                 }
             }
+        }
+    }
+}
+
+/// Starts loading the cache line at `p` (a hint: it never faults).
+#[inline(always)]
+fn prefetch_line<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and reads nothing the program sees.
+    #[allow(unused_unsafe)]
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p as *const i8)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
+impl<const N: usize> WideBvh<N> {
+    /// Starts loading a waiting child's node into the cache, so it is
+    /// there when the child comes off the stack. Leaves ask for the root
+    /// instead (always cached): a choice of address, not a branch, which
+    /// would mispredict.
+    #[inline(always)]
+    fn prefetch(&self, index: u32, count: u32) {
+        let node = if count == INTERIOR { index as usize } else { 0 };
+        let p = self.nodes.as_ptr().wrapping_add(node) as *const u8;
+        for line in 0..size_of::<WideNode<N>>() / 64 {
+            prefetch_line(p.wrapping_add(64 * line));
         }
     }
 }

@@ -17,7 +17,7 @@
 
 use super::RenderError;
 use super::accel::bvh::Leaves;
-use super::accel::simd::{F64x2x2, Lanes};
+use super::accel::simd::{F64x2x2, NotGreater};
 use super::accel::wide::SceneBvh;
 use super::accel::{Aabb, BoxRay, Bvh, Node};
 use super::camera::Camera;
@@ -469,7 +469,7 @@ impl World {
 
     /// [`World::intersect`] with the scene BVH's box tests in lanes `L`.
     #[inline(always)]
-    fn intersect_in<L: Lanes<4, f64>>(
+    fn intersect_in<L: NotGreater<4, f64>>(
         &self,
         ray: &Ray,
         t_min: f64,
@@ -593,7 +593,7 @@ impl World {
 
     /// [`World::transmission`] with the scene BVH's box tests in lanes `L`.
     #[inline(always)]
-    fn transmission_in<L: Lanes<4, f64>>(&self, ray: &Ray, t_max: f64, scratch: &mut Scratch) -> f64 {
+    fn transmission_in<L: NotGreater<4, f64>>(&self, ray: &Ray, t_max: f64, scratch: &mut Scratch) -> f64 {
         let mut s = 1.0;
         let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
         match &self.accel {

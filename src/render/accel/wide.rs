@@ -26,7 +26,7 @@
 
 use super::Real;
 use super::bvh::{Aabb, BoxRay, Bvh, STACK_SIZE};
-use super::simd::Lanes;
+use super::simd::{Lanes, NotGreater};
 use std::mem::MaybeUninit;
 
 /// The `count` of a child that is an interior node.
@@ -70,23 +70,68 @@ impl<L> WideRay<L> {
 }
 
 impl<const N: usize, R: Real> WideNode<N, R> {
-    /// The slab test of [`super::Node::hit`] on `N` boxes at once (the same
-    /// operations in the same order, so the same decisions): a mask of the
-    /// children hit and their entry distances.
+    /// The slab test of [`super::Node::hit`] on `N` boxes at once, with
+    /// the same decisions: a mask of the children hit and their entry
+    /// distances.
+    ///
+    /// The traversal waits for this result at every node, so its latency
+    /// is what a ray's time is made of. The scalar test's order of
+    /// operations (kept exactly, for NaN slabs and the widened far
+    /// distance) is a longer chain than a box test needs: the result is
+    /// taken from a shorter one, the nearest entry as two levels of `max`
+    /// and the far distance not widened, which gives the same mask and the
+    /// same entry distances unless a slab is NaN or an entry lies within
+    /// the widening of the far distance. The exact test runs beside it and
+    /// is only compared with it, in a branch that almost never goes the
+    /// other way, so the processor goes on with the short result at once
+    /// and checks it later.
     #[inline(always)]
-    fn hit<L: Lanes<N, R>>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
+    fn hit<L: NotGreater<N, R>>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
         let b = &self.bounds;
         let slab = |a: usize, side: usize| (L::load(&b[side][a]) - r.o[a]) * r.inv_d[a];
         let (nx, ny, nz) = (r.near[0], r.near[1], r.near[2]);
-        let near = slab(0, nx).max(slab(1, ny).max(slab(2, nz).max(t_min)));
-        let far = slab(0, 1 - nx).min(slab(1, 1 - ny).min(slab(2, 1 - nz)));
-        let widened = far.select_non_negative(
-            far * L::splat(R::ONE + R::SLAB_SLACK),
-            far * L::splat(R::ONE - R::SLAB_SLACK),
-        );
-        let far = widened.min(t_max);
-        (near.le_mask(far), near)
+        let (x0, y0, z0) = (slab(0, nx), slab(1, ny), slab(2, nz));
+        let (x1, y1, z1) = (slab(0, 1 - nx), slab(1, 1 - ny), slab(2, 1 - nz));
+        let near = x0.max(y0.max(z0.max(t_min)));
+        let far = x1.min(y1.min(z1));
+        // The scalar test's `far >= 0 ? far (1 + s) : far (1 - s)` is the
+        // larger of the two products (equal at 0 and infinity, NaN for a
+        // NaN `far`, bit for bit). Then `near <= min(far, t_max)`, where
+        // `min` gives `t_max` for a NaN `far`, is
+        // `!(near > far) && near <= t_max`.
+        let widened = (far * L::splat(R::ONE + R::SLAB_SLACK)).max(far * L::splat(R::ONE - R::SLAB_SLACK));
+        let exact = near.not_gt_mask(widened) & near.le_mask(t_max);
+        if N <= 4 {
+            // The 4-wide walk starts loading the next node behind predicted
+            // branches ([`only_lane`]) while this test runs, so its latency
+            // is hidden and the short chain only adds work (the f64 scene
+            // tree: 10,000 spheres 326 -> 336 ms with it).
+            return (exact, near);
+        }
+        // Without NaNs `max` is associative (up to the sign of a zero,
+        // which no comparison sees), and the widening only moves `far` by
+        // a few units in the last place.
+        let short_near = x0.max(y0).max(z0.max(t_min));
+        let short = short_near.not_gt_mask(far) & short_near.le_mask(t_max);
+        // With equal entries, a child the short test hits the exact one
+        // hits too (`far <= widened`); the check is written as that
+        // inclusion, not as an equality, which the compiler would use to
+        // take the exact mask on the common path and wait for it.
+        if exact & !short != 0 || short_near.eq_mask(near) != (1 << N) - 1 {
+            cold();
+            return (exact, near);
+        }
+        (short, short_near)
     }
+}
+
+/// Marks the rare branch of [`WideNode::hit`] as a branch (a call the
+/// compiler must keep conditional, so it cannot turn the choice of result
+/// into a select that waits for both).
+#[cold]
+#[inline(never)]
+fn cold() {
+    std::hint::black_box(());
 }
 
 /// An `N`-wide BVH over the primitives of a binary [`Bvh`], with boxes in `R`.
@@ -169,7 +214,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
     /// tests primitives `first..end` in leaf order, may shrink `t_max`
     /// (closest hit) and returns `true` to stop.
     #[inline(always)]
-    pub fn traverse<L: Lanes<N, R>, F>(&self, ray: &BoxRay<R>, t_min: R, t_max: R, leaf: F)
+    pub fn traverse<L: NotGreater<N, R>, F>(&self, ray: &BoxRay<R>, t_min: R, t_max: R, leaf: F)
     where
         F: FnMut(usize, usize, &mut R) -> bool,
     {
@@ -180,7 +225,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
     /// distance: for queries that want every hit or any hit, where the
     /// order does not matter (shadow rays, crossing lists).
     #[inline(always)]
-    pub fn traverse_any<L: Lanes<N, R>, F>(&self, ray: &BoxRay<R>, t_min: R, t_max: R, leaf: F)
+    pub fn traverse_any<L: NotGreater<N, R>, F>(&self, ray: &BoxRay<R>, t_min: R, t_max: R, leaf: F)
     where
         F: FnMut(usize, usize, &mut R) -> bool,
     {
@@ -188,7 +233,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
     }
 
     #[inline(always)]
-    fn walk<L: Lanes<N, R>, const ORDERED: bool, F>(
+    fn walk<L: NotGreater<N, R>, const ORDERED: bool, F>(
         &self,
         ray: &BoxRay<R>,
         t_min: R,
@@ -233,14 +278,20 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                     (index, count) = (node.index[k], node.count[k]);
                     continue;
                 } else if !ORDERED {
+                    // The highest lane next, the others waiting in lane order
+                    // (the order of pushing them all and popping the top).
                     let near = near.to_array();
-                    let mut lanes = mask;
+                    let top = 31 - mask.leading_zeros() as usize;
+                    let mut lanes = mask ^ (1 << top);
                     while lanes != 0 {
                         let k = lanes.trailing_zeros() as usize;
                         lanes &= lanes - 1;
                         stack[sp] = MaybeUninit::new((near[k], node.index[k], node.count[k]));
+                        self.prefetch(node.index[k], node.count[k]);
                         sp += 1;
                     }
+                    (index, count) = (node.index[top], node.count[top]);
+                    continue;
                 } else if rest & rest.wrapping_sub(1) == 0 {
                     // Two children hit: nearer first (on a tie the later
                     // lane, as the general sort below has it).
@@ -249,6 +300,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                     let b = rest.trailing_zeros() as usize;
                     let (first, second) = if near[b] <= near[a] { (b, a) } else { (a, b) };
                     stack[sp] = MaybeUninit::new((near[second], node.index[second], node.count[second]));
+                    self.prefetch(node.index[second], node.count[second]);
                     sp += 1;
                     (index, count) = (node.index[first], node.count[first]);
                     continue;
@@ -270,6 +322,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                             j -= 1;
                         }
                         stack[j] = MaybeUninit::new((entry, node.index[k], node.count[k]));
+                        self.prefetch(node.index[k], node.count[k]);
                         sp += 1;
                     }
                     sp -= 1;
@@ -318,6 +371,34 @@ fn only_lane<const N: usize>(mask: u32) -> usize {
         k += 1;
     }
     k
+}
+
+/// Starts loading the cache line at `p` (a hint: it never faults).
+#[inline(always)]
+fn prefetch_line<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and reads nothing the program sees.
+    #[allow(unused_unsafe)]
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p as *const i8)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
+impl<const N: usize, R> WideBvh<N, R> {
+    /// Starts loading a waiting child's node into the cache, so it is
+    /// there when the child comes off the stack. Leaves ask for the root
+    /// instead (always cached): a choice of address, not a branch, which
+    /// would mispredict.
+    #[inline(always)]
+    fn prefetch(&self, index: u32, count: u32) {
+        let node = if count == INTERIOR { index as usize } else { 0 };
+        let p = self.nodes.as_ptr().wrapping_add(node) as *const u8;
+        for line in 0..size_of::<WideNode<N, R>>() / 64 {
+            prefetch_line(p.wrapping_add(64 * line));
+        }
+    }
 }
 
 /// Appends the wide node for binary node `root` (interior or, for a tree
@@ -434,7 +515,7 @@ mod tests {
         assert!(found > 100, "{found}");
     }
 
-    fn visited<const N: usize, L: Lanes<N>>(
+    fn visited<const N: usize, L: NotGreater<N>>(
         wide: &WideBvh<N>,
         ray: &BoxRay<f32>,
         ordered: bool,
@@ -516,7 +597,7 @@ mod tests {
     }
 
     /// The primitives of every leaf an `f64` walk visits, sorted.
-    fn visited_f64<L: Lanes<4, f64>>(wide: &SceneBvh, ray: &BoxRay<f64>, ordered: bool) -> Vec<usize> {
+    fn visited_f64<L: NotGreater<4, f64>>(wide: &SceneBvh, ray: &BoxRay<f64>, ordered: bool) -> Vec<usize> {
         let mut out = Vec::new();
         let leaf = |first, end, _: &mut f64| {
             out.extend(first..end);

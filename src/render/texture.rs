@@ -48,7 +48,7 @@ impl ImageTexture {
         let (u, v) = (fract(u), fract(v));
         let x = u * self.width as f64 - 0.5;
         let y = (1.0 - v) * self.height as f64 - 0.5;
-        let (x0, y0) = (x.floor(), y.floor());
+        let (x0, y0) = (floor(x), floor(y));
         let (fx, fy) = (x - x0, y - y0);
         let wrap = |i: f64, n: usize| (i as i64).rem_euclid(n as i64) as usize;
         let at = |i: f64, j: f64| self.texels[wrap(j, self.height) * self.width + wrap(i, self.width)];
@@ -61,8 +61,24 @@ impl ImageTexture {
 /// The fractional part in `[0, 1)`.
 #[inline]
 pub fn fract(x: f64) -> f64 {
-    let f = x - x.floor();
+    let f = x - floor(x);
     if f >= 1.0 { 0.0 } else { f }
+}
+
+/// `x.floor()`, without the call into libm that the x86_64 baseline (no
+/// SSE4.1 `roundsd`) makes of it: through a conversion to an integer where
+/// `|x| < 2^52`, where that is exact; beyond, every `f64` is an integer
+/// already (and NaN stays NaN). Three of the checker's four floors were a
+/// tenth of a textured hit's shading.
+#[inline]
+pub fn floor(x: f64) -> f64 {
+    const EXACT: f64 = 4_503_599_627_370_496.0; // 2^52
+    if x.abs() < EXACT {
+        let t = x as i64 as f64;
+        if t > x { t - 1.0 } else { t }
+    } else {
+        x
+    }
 }
 
 /// What replaces the object colour of a texture-mapped surface.
@@ -77,7 +93,8 @@ pub enum Texture {
 /// The procedural default at (u, v) for object colour `c`.
 #[inline]
 pub fn checker(c: DVec3, u: f64, v: f64) -> DVec3 {
-    let square = (8.0 * fract(u)).floor() as i64 + (8.0 * fract(v)).floor() as i64;
+    // `8 fract` lies in [0, 8): truncation is its floor.
+    let square = (8.0 * fract(u)) as i64 + (8.0 * fract(v)) as i64;
     if square % 2 == 0 { c } else { 0.25 * c }
 }
 
@@ -116,6 +133,22 @@ pub fn bump_normal(n: DVec3, g: DVec3) -> DVec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn floor_matches_libm() {
+        let mut rng = crate::render::sampling::Rng::new(3, 0, 0);
+        let special =
+            [0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 1e-300, -1e-300, 4503599627370495.5, -4503599627370495.5];
+        let big = [4503599627370496.0, -4503599627370497.0, 1e300, -1e300, f64::INFINITY, f64::NEG_INFINITY];
+        let random =
+            (0..100_000).map(|_| (rng.next_f64() - 0.5) * 10f64.powi((rng.next_u64() % 40) as i32 - 20));
+        for x in special.into_iter().chain(big).chain(random) {
+            // `==`: a zero's sign may differ (it leaves `fract` and the
+            // checker unchanged).
+            assert!(floor(x) == x.floor(), "{x}");
+        }
+        assert!(floor(f64::NAN).is_nan());
+    }
 
     #[test]
     fn checker_squares() {

@@ -117,13 +117,22 @@ pub fn concentric_disk(u: f64, v: f64) -> (f64, f64) {
     }
 }
 
-/// `1 / k!` for `k` up to 18.
-const INVERSE_FACTORIALS: [f64; 19] = {
+/// The Taylor coefficients of sine and cosine: `SERIES[p]` is the
+/// coefficient of `phi^p`, `+-1/p!` with the sign alternating every two
+/// powers.
+const SERIES: [f64; 19] = {
     let mut f = [1.0; 19];
-    let mut k = 1;
-    while k < 19 {
-        f[k] = f[k - 1] / k as f64;
-        k += 1;
+    let mut p = 1;
+    while p < 19 {
+        f[p] = f[p - 1] / p as f64;
+        p += 1;
+    }
+    let mut p = 0;
+    while p < 19 {
+        if p % 4 >= 2 {
+            f[p] = -f[p];
+        }
+        p += 1;
     }
     f
 };
@@ -134,18 +143,17 @@ const INVERSE_FACTORIALS: [f64; 19] = {
 #[inline]
 fn sin_cos_quarter(phi: f64) -> (f64, f64) {
     let z = phi * phi;
-    // The coefficient of phi^p: +-1/p!, the sign alternating every two powers.
-    let term = |p: usize| if p % 4 < 2 { INVERSE_FACTORIALS[p] } else { -INVERSE_FACTORIALS[p] };
-    // Horner in z over the odd powers (sine) and the even ones (cosine).
-    let mut s = term(17);
-    for k in (0..8).rev() {
-        s = term(2 * k + 1) + z * s;
+    // Horner in z over the odd powers (sine) and the even ones (cosine),
+    // on constants.
+    let mut s = SERIES[17];
+    let mut c = SERIES[18];
+    let mut k = 8;
+    while k > 0 {
+        k -= 1;
+        s = SERIES[2 * k + 1] + z * s;
+        c = SERIES[2 * k + 2] + z * c;
     }
-    let mut c = term(18);
-    for k in (0..9).rev() {
-        c = term(2 * k) + z * c;
-    }
-    (phi * s, c)
+    (phi * s, SERIES[0] + z * c)
 }
 
 /// Samples per axis for a requested total: the next square, `ceil(sqrt(n))`.

@@ -515,20 +515,21 @@ mod tests {
         assert!(found > 100, "{found}");
     }
 
-    fn visited<const N: usize, L: NotGreater<N>>(
-        wide: &WideBvh<N>,
-        ray: &BoxRay<f32>,
+    /// The primitives of every leaf a walk visits, sorted.
+    fn visited<const N: usize, R: Real, L: NotGreater<N, R>>(
+        wide: &WideBvh<N, R>,
+        ray: &BoxRay<R>,
         ordered: bool,
     ) -> Vec<usize> {
         let mut out = Vec::new();
-        let leaf = |first, end, _: &mut f32| {
+        let leaf = |first, end, _: &mut R| {
             out.extend(first..end);
             false
         };
         if ordered {
-            wide.traverse::<L, _>(ray, 0.0, f32::INFINITY, leaf);
+            wide.traverse::<L, _>(ray, R::ZERO, R::INFINITY, leaf);
         } else {
-            wide.traverse_any::<L, _>(ray, 0.0, f32::INFINITY, leaf);
+            wide.traverse_any::<L, _>(ray, R::ZERO, R::INFINITY, leaf);
         }
         out.sort();
         out
@@ -537,7 +538,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn visited_avx(wide: &Bvh8, ray: &BoxRay<f32>, ordered: bool) -> Vec<usize> {
-        visited::<8, super::super::simd::F8>(wide, ray, ordered)
+        visited::<8, f32, super::super::simd::F8>(wide, ray, ordered)
     }
 
     #[test]
@@ -547,10 +548,10 @@ mod tests {
         let four = Bvh4::collapse(&bvh, |first, count| (first, count));
         let eight = Bvh8::collapse(&bvh, |first, count| (first, count));
         let mut walks: Vec<Walk> = Vec::new();
-        let w4 = |r: &BoxRay<f32>| visited::<4, F4>(&four, r, true);
-        let w4_any = |r: &BoxRay<f32>| visited::<4, F4>(&four, r, false);
-        let w8 = |r: &BoxRay<f32>| visited::<8, F4x2>(&eight, r, true);
-        let w8_any = |r: &BoxRay<f32>| visited::<8, F4x2>(&eight, r, false);
+        let w4 = |r: &BoxRay<f32>| visited::<4, f32, F4>(&four, r, true);
+        let w4_any = |r: &BoxRay<f32>| visited::<4, f32, F4>(&four, r, false);
+        let w8 = |r: &BoxRay<f32>| visited::<8, f32, F4x2>(&eight, r, true);
+        let w8_any = |r: &BoxRay<f32>| visited::<8, f32, F4x2>(&eight, r, false);
         walks.extend([&w4 as Walk, &w4_any, &w8, &w8_any]);
         #[cfg(target_arch = "x86_64")]
         let (avx, avx_any);
@@ -572,7 +573,8 @@ mod tests {
         let ray = BoxRay::new([f32::NAN; 3], [f32::NAN; 3]);
         let four = Bvh4::collapse(&bvh, |first, count| (first, count));
         let eight = Bvh8::collapse(&bvh, |first, count| (first, count));
-        let mut walks = vec![visited::<4, F4>(&four, &ray, true), visited::<8, F4x2>(&eight, &ray, true)];
+        let mut walks =
+            vec![visited::<4, f32, F4>(&four, &ray, true), visited::<8, f32, F4x2>(&eight, &ray, true)];
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
@@ -596,26 +598,10 @@ mod tests {
             .collect()
     }
 
-    /// The primitives of every leaf an `f64` walk visits, sorted.
-    fn visited_f64<L: NotGreater<4, f64>>(wide: &SceneBvh, ray: &BoxRay<f64>, ordered: bool) -> Vec<usize> {
-        let mut out = Vec::new();
-        let leaf = |first, end, _: &mut f64| {
-            out.extend(first..end);
-            false
-        };
-        if ordered {
-            wide.traverse::<L, _>(ray, 0.0, f64::INFINITY, leaf);
-        } else {
-            wide.traverse_any::<L, _>(ray, 0.0, f64::INFINITY, leaf);
-        }
-        out.sort();
-        out
-    }
-
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn visited_f64_avx(wide: &SceneBvh, ray: &BoxRay<f64>, ordered: bool) -> Vec<usize> {
-        visited_f64::<super::super::simd::F64x4>(wide, ray, ordered)
+        visited::<4, f64, super::super::simd::F64x4>(wide, ray, ordered)
     }
 
     #[test]
@@ -647,7 +633,7 @@ mod tests {
                 // The same leaves: a wide child's box is a binary leaf's box,
                 // tested with the same operations.
                 for ordered in [true, false] {
-                    assert_eq!(binary, visited_f64::<F64x2x2>(&wide, &ray, ordered));
+                    assert_eq!(binary, visited::<4, f64, F64x2x2>(&wide, &ray, ordered));
                     #[cfg(target_arch = "x86_64")]
                     if std::is_x86_feature_detected!("avx2") {
                         // SAFETY: the CPU has AVX2 (checked just above).

@@ -121,9 +121,9 @@ pub struct AntiAliasing {
     /// One uniformly random point per stratum instead of its centre.
     pub jitter: bool,
     pub mode: AaMode,
-    /// Adaptive mode: a pixel is refined to all n x n samples only when its
-    /// first sample differs by more than this in some channel from that of
-    /// one of its eight neighbours.
+    /// Adaptive mode: a pixel is refined to all n x n samples only when one
+    /// of its two first samples differs by more than this in some channel
+    /// from the other or from one of its eight neighbours'.
     pub threshold: f64,
 }
 
@@ -147,8 +147,8 @@ impl AntiAliasing {
 /// Whether every pixel gets all n x n samples.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum AaMode {
-    /// One sample per pixel first; the rest only where it differs from a
-    /// neighbour's.
+    /// Two samples per pixel first; the rest only where they differ from
+    /// each other or from a neighbour's.
     Adaptive,
     /// All n x n samples everywhere.
     Full,

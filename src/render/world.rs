@@ -177,11 +177,6 @@ fn transform_bounds(b: &Aabb<f64>, xf: Option<&Transform>) -> Aabb<f64> {
 /// The box of everything (an unbounded extent).
 const EVERYTHING: Aabb<f64> = Aabb { min: [f64::NEG_INFINITY; 3], max: [f64::INFINITY; 3] };
 
-/// A box as a node, for one slab test ([`super::accel::Node::hit`]).
-fn box_node(b: &Aabb<f64>) -> Node<f64> {
-    Node { bounds: [b.min, b.max], offset: 0, count: 1, axis: 0 }
-}
-
 fn intersect_boxes(a: &Aabb<f64>, b: &Aabb<f64>) -> Aabb<f64> {
     let mut out = *a;
     for k in 0..3 {
@@ -402,7 +397,7 @@ impl World {
                 };
                 // A box with some finite side turns away the rays that miss
                 // it before the object's own test; one with none would not.
-                let slab = e.min.iter().chain(&e.max).any(|x| x.is_finite()).then(|| box_node(&e));
+                let slab = e.min.iter().chain(&e.max).any(|x| x.is_finite()).then(|| Node::from_box(&e));
                 (top, slab)
             })
             .collect();
@@ -562,7 +557,7 @@ impl World {
         tree.evaluate(&mut scratch.csg, |l, out: &mut Vec<Interval>, hits| {
             let leaf = &self.leaves[l as usize];
             if let Some(b) = &leaf.bounds {
-                if box_node(b).hit(&br, f64::NEG_INFINITY, f64::INFINITY).is_none() {
+                if b.hit(&br, f64::NEG_INFINITY, f64::INFINITY).is_none() {
                     return;
                 }
             }
@@ -771,7 +766,9 @@ fn first_end(intervals: &[Interval], t_min: f64, t_max: f64) -> Option<Hit> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::Accel;
     use crate::render::sampling::Rng;
+    use crate::scene::{Effects, Light, Material as SceneMaterial, Viewport};
 
     /// A column (a cylinder along y, moved), a capped cylinder (a cylinder
     /// along y between the planes y = 0 and y = 2), a tilted plane and a
@@ -853,14 +850,6 @@ mod tests {
         }
         assert!(hits > 5_000, "{hits} hits: the rays must meet the objects");
     }
-}
-
-#[cfg(test)]
-mod scene_bvh_tests {
-    use super::*;
-    use crate::render::Accel;
-    use crate::render::sampling::Rng;
-    use crate::scene::{Effects, Light, Material as SceneMaterial, Viewport};
 
     /// Spheres of random sizes in [-5, 5]^3, a third of them transparent,
     /// and a floor plane (unbounded).

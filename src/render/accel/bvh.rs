@@ -21,7 +21,6 @@
 
 use super::{Real, fmax, fmin};
 use rayon::prelude::*;
-use std::mem::MaybeUninit;
 
 /// An axis-aligned box; empty when `min > max`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -47,6 +46,15 @@ impl<R: Real> Aabb<R> {
             self.min[a] = fmin(self.min[a], p[a]);
             self.max[a] = fmax(self.max[a], p[a]);
         }
+    }
+
+    /// The slab test of [`Node::hit`] on this box: the entry distance when
+    /// the ray may cross it within `(t_min, t_max)` (it never misses a box
+    /// the ray touches). Infinite sides are fine: a box unbounded along an
+    /// axis only tests the other slabs.
+    #[inline(always)]
+    pub fn hit(&self, r: &BoxRay<R>, t_min: R, t_max: R) -> Option<R> {
+        Node::from_box(self).hit(r, t_min, t_max)
     }
 
     pub fn is_empty(&self) -> bool {
@@ -88,6 +96,13 @@ pub struct Node<R> {
 }
 
 impl<R: Real> Node<R> {
+    /// A box alone, for its slab test ([`Node::hit`]); kept as a node where
+    /// the same box is tested by many rays, so that no ray copies it into
+    /// one.
+    pub fn from_box(b: &Aabb<R>) -> Node<R> {
+        Node::leaf(b, 0, 1)
+    }
+
     fn leaf(b: &Aabb<R>, first: usize, count: usize) -> Node<R> {
         Node { bounds: [b.min, b.max], offset: first as u32, count: count as u16, axis: 0 }
     }
@@ -274,8 +289,9 @@ impl<R: Real> Bvh<R> {
     /// Visits the leaves the ray may hit in `(t_min, t_max)`, nearer child
     /// first. `leaf(first, end, &mut t_max)` tests primitives `first..end`
     /// in leaf order, may shrink `t_max` (closest-hit) and returns `true` to
-    /// stop the traversal (any-hit).
-    #[inline]
+    /// stop the traversal (any-hit). Rays walk the wide trees collapsed from
+    /// this one; this walk is the reference their tests compare with.
+    #[cfg(test)]
     pub fn traverse<F>(&self, ray: &BoxRay<R>, t_min: R, mut t_max: R, mut leaf: F)
     where
         F: FnMut(usize, usize, &mut R) -> bool,
@@ -285,6 +301,7 @@ impl<R: Real> Bvh<R> {
         }
         // Written before read (below `sp`): no zeroing per ray, which was a
         // memset of 512 bytes on every scene-level traversal.
+        use std::mem::MaybeUninit;
         let mut stack: [MaybeUninit<u32>; STACK_SIZE] = [const { MaybeUninit::uninit() }; STACK_SIZE];
         let mut sp = 0usize;
         let mut index = 0usize;

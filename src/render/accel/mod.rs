@@ -23,7 +23,6 @@ use std::ops::{Add, Div, Mul, Sub};
 
 pub use bvh::{Aabb, BoxRay, Bvh, Node};
 pub use octree::Octree;
-pub use wide::Bvh4;
 
 /// The scalar a BVH is built and traversed in (`f32` or `f64`).
 pub trait Real:

@@ -25,7 +25,7 @@
 //! shrinks), and any-hit (shadow) queries must not attenuate twice.
 
 use super::Real;
-use super::bvh::{Aabb, BoxRay, Node};
+use super::bvh::{Aabb, BoxRay};
 
 /// Levels below the root at most.
 pub const MAX_DEPTH: u32 = 8;
@@ -97,13 +97,11 @@ impl ObjectBox {
         ObjectBox { min: b.min.map(f32::from_f64_down), max: b.max.map(f32::from_f64_up) }
     }
 
-    /// The BVH's conservative slab test ([`Node::hit`], which never misses
+    /// The BVH's conservative slab test ([`Aabb::hit`], which never misses
     /// a box the ray touches), on this box.
     #[inline(always)]
     fn crossed_by(&self, ray: &BoxRay<f64>, t_min: f64, t_max: f64) -> bool {
-        let node =
-            Node { bounds: [self.min.map(f64::from), self.max.map(f64::from)], offset: 0, count: 1, axis: 0 };
-        node.hit(ray, t_min, t_max).is_some()
+        Aabb { min: self.min.map(f64::from), max: self.max.map(f64::from) }.hit(ray, t_min, t_max).is_some()
     }
 }
 

@@ -101,11 +101,11 @@ impl<const N: usize, R: Real> WideNode<N, R> {
         // `!(near > far) && near <= t_max`.
         let widened = (far * L::splat(R::ONE + R::SLAB_SLACK)).max(far * L::splat(R::ONE - R::SLAB_SLACK));
         let exact = near.not_gt_mask(widened) & near.le_mask(t_max);
-        if N <= 4 {
-            // The 4-wide walk starts loading the next node behind predicted
-            // branches ([`only_lane`]) while this test runs, so its latency
-            // is hidden and the short chain only adds work (the f64 scene
-            // tree: 10,000 spheres 326 -> 336 ms with it).
+        if branch_picked::<N>() {
+            // The walk starts loading the next node behind predicted
+            // branches while this test runs, so its latency is hidden and
+            // the short chain only adds work (the f64 scene tree: 10,000
+            // spheres 326 -> 336 ms with it).
             return (exact, near);
         }
         // Without NaNs `max` is associative (up to the sign of a zero,
@@ -363,7 +363,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
 /// walk.
 #[inline(always)]
 fn only_lane<const N: usize>(mask: u32) -> usize {
-    if N > 4 {
+    if !branch_picked::<N>() {
         return mask.trailing_zeros() as usize;
     }
     let mut k = 0;
@@ -371,6 +371,13 @@ fn only_lane<const N: usize>(mask: u32) -> usize {
         k += 1;
     }
     k
+}
+
+/// Whether an `N`-wide walk picks a node's single hit child by predicted
+/// branches ([`only_lane`]), which hides the slab test's latency; that
+/// decides the form of [`WideNode::hit`] too.
+const fn branch_picked<const N: usize>() -> bool {
+    N <= 4
 }
 
 /// Starts loading the cache line at `p` (a hint: it never faults).
@@ -653,22 +660,18 @@ mod tests {
         let input = far_boxes(2000, 3);
         let bvh = Bvh::build_with(&input, Leaves::SINGLE);
         let wide = SceneBvh::collapse(&bvh, |first, count| (first, count));
-        let node =
-            |b: &Aabb<f64>| super::super::Node { bounds: [b.min, b.max], offset: 0, count: 1, axis: 0 };
         let mut rng = crate::render::sampling::Rng::new(12, 0, 0);
         let mut next = || rng.next_f64() - 0.5;
         for _ in 0..300 {
             let o = [1.0e5 + 2e-3 * next(), 1.0e5 + 2e-3 * next(), 1.0e5 + 2e-3 * next()];
             let ray = BoxRay::new(o, [next(), next(), next()]);
             // Brute force: the nearest entry over all boxes.
-            let want = input
-                .iter()
-                .filter_map(|b| node(b).hit(&ray, 0.0, f64::INFINITY))
-                .fold(f64::INFINITY, f64::min);
+            let want =
+                input.iter().filter_map(|b| b.hit(&ray, 0.0, f64::INFINITY)).fold(f64::INFINITY, f64::min);
             let mut got = f64::INFINITY;
             wide.traverse::<F64x2x2, _>(&ray, 0.0, f64::INFINITY, |first, end, t_max| {
                 for i in first..end {
-                    if let Some(t) = node(&input[bvh.order[i] as usize]).hit(&ray, 0.0, *t_max) {
+                    if let Some(t) = input[bvh.order[i] as usize].hit(&ray, 0.0, *t_max) {
                         got = got.min(t);
                         *t_max = got;
                     }

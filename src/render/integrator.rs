@@ -131,7 +131,14 @@ impl Tracer<'_> {
         counters: &mut Counters,
     ) -> DVec3 {
         counters.primary += 1;
-        scratch.rng = super::sampling::Rng::new(self.seed ^ 0x005e_ed0f_9a7e, pixel, sample);
+        // Only jittered soft shadows and glossy lobes draw random numbers;
+        // without them the stream's hashing is skipped.
+        let draws = self.soft_shadows.is_some_and(|(_, jitter)| jitter)
+            || self.blur_reflection == Some(true)
+            || self.blur_refraction == Some(true);
+        if draws {
+            scratch.rng = super::sampling::Rng::new(self.seed ^ 0x005e_ed0f_9a7e, pixel, sample);
+        }
         scratch.fanned = false;
         self.trace(ray, 0, 1.0, scratch, counters)
     }

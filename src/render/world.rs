@@ -312,7 +312,7 @@ impl World {
                     _ => nodes.push(CsgNode::Leaf(b.leaf(o, xf)?)),
                 }
             }
-            csgs.push(CsgTree { nodes, bounds: None });
+            csgs.push(CsgTree::new(nodes));
             objects.push(Top::Csg(csgs.len() as u32 - 1));
         }
         let Builder { mut leaves, materials, polyhedra, images, .. } = b;
@@ -330,7 +330,7 @@ impl World {
         let mut csg_extents = Vec::with_capacity(csgs.len());
         for tree in &mut csgs {
             let mut stack: Vec<Aabb<f64>> = Vec::new();
-            for node in &tree.nodes {
+            for node in tree.nodes() {
                 match node {
                     CsgNode::Leaf(l) => stack.push(extents[*l as usize]),
                     CsgNode::Op(op) => {

@@ -77,10 +77,17 @@ pub enum CsgNode {
 /// A CSG object in post-order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CsgTree {
-    pub nodes: Vec<CsgNode>,
+    nodes: Vec<CsgNode>,
+    /// Per node: where it begins the right operand of an intersection or a
+    /// difference, the index of that operation, else `NO_SKIP`. With an
+    /// empty left operand the result is empty whatever the right one is,
+    /// so evaluation jumps over it.
+    skip_to: Vec<u32>,
     /// World bounds of the result; `None` when unbounded.
     pub bounds: Option<Aabb<f64>>,
 }
+
+const NO_SKIP: u32 = u32::MAX;
 
 /// Reused buffers for CSG evaluation and mesh crossings.
 #[derive(Debug, Default)]
@@ -199,6 +206,31 @@ fn difference(a: &[Interval], b: &[Interval], out: &mut Vec<Interval>) {
 }
 
 impl CsgTree {
+    /// The tree of `nodes` (post-order), unbounded until `bounds` is set.
+    pub fn new(nodes: Vec<CsgNode>) -> CsgTree {
+        let mut skip_to = vec![NO_SKIP; nodes.len()];
+        // The first node of each subtree, as a post-order walk meets them.
+        let mut starts: Vec<usize> = Vec::new();
+        for (i, node) in nodes.iter().enumerate() {
+            match node {
+                CsgNode::Leaf(_) => starts.push(i),
+                CsgNode::Op(op) => {
+                    let (Some(right), Some(left)) = (starts.pop(), starts.pop()) else { break };
+                    if *op != CsgOp::Union {
+                        skip_to[right] = i as u32;
+                    }
+                    starts.push(left);
+                }
+            }
+        }
+        CsgTree { nodes, skip_to, bounds: None }
+    }
+
+    /// The nodes in post-order.
+    pub fn nodes(&self) -> &[CsgNode] {
+        &self.nodes
+    }
+
     /// Evaluates the tree for one ray; `leaf(index, out, hits)` appends a
     /// primitive's intervals. Returns the root's range in `scratch.arena`.
     pub fn evaluate(
@@ -209,7 +241,18 @@ impl CsgTree {
         let CsgScratch { arena, stack, tmp, hits } = scratch;
         arena.clear();
         stack.clear();
-        for node in &self.nodes {
+        let mut i = 0;
+        while let Some(node) = self.nodes.get(i) {
+            let skip = self.skip_to[i];
+            if skip != NO_SKIP && stack.last().is_some_and(|&(start, end)| start == end) {
+                // An empty left operand of an intersection or a difference:
+                // its right operand stands as empty too, and the operation
+                // (next) gives the empty result.
+                stack.push((arena.len(), arena.len()));
+                i = skip as usize;
+                continue;
+            }
+            i += 1;
             match *node {
                 CsgNode::Leaf(l) => {
                     let start = arena.len();
@@ -307,6 +350,45 @@ mod tests {
     }
 
     #[test]
+    fn an_empty_left_operand_skips_the_right_one() {
+        use CsgNode::{Leaf, Op};
+        // (l0 - (l1 u l2)) u (l3 n l4), and l0 n (l1 - l2): leaves 0 and 3
+        // are missed by the ray; the others are [1, 2].
+        let trees = [
+            vec![Leaf(0), Leaf(1), Leaf(2), Op(CsgOp::Union), Op(CsgOp::Difference), Leaf(3), Leaf(4)],
+            vec![Leaf(0), Leaf(1), Leaf(2), Op(CsgOp::Difference), Op(CsgOp::Intersection)],
+        ];
+        let trees = trees.map(|mut t| {
+            if t.len() == 7 {
+                t.extend([Op(CsgOp::Intersection), Op(CsgOp::Union)]);
+            }
+            CsgTree::new(t)
+        });
+        for (tree, expected_calls) in trees.iter().zip([vec![0, 3], vec![0]]) {
+            let mut called = Vec::new();
+            let mut scratch = CsgScratch::default();
+            let (s, e) = tree.evaluate(&mut scratch, |l, out, _| {
+                called.push(l);
+                if l != 0 && l != 3 {
+                    out.push(iv(1.0, 2.0, l));
+                }
+            });
+            assert_eq!(called, expected_calls);
+            assert_eq!(e - s, 0);
+        }
+        // A non-empty left operand still evaluates the right one.
+        let tree = CsgTree::new(vec![Leaf(1), Leaf(2), Op(CsgOp::Difference)]);
+        let mut called = Vec::new();
+        let mut scratch = CsgScratch::default();
+        let (s, e) = tree.evaluate(&mut scratch, |l, out, _| {
+            called.push(l);
+            out.push(iv(if l == 1 { 0.0 } else { 1.0 }, 2.0, l));
+        });
+        assert_eq!(called, vec![1, 2]);
+        assert_eq!(scratch.arena[s..e].iter().map(|i| (i.t0, i.t1)).collect::<Vec<_>>(), vec![(0.0, 1.0)]);
+    }
+
+    #[test]
     fn deep_trees_evaluate_without_recursion() {
         // ((((l0 u l1) u l2) u ...) : 100_000 levels.
         let mut nodes = vec![CsgNode::Leaf(0)];
@@ -314,7 +396,7 @@ mod tests {
             nodes.push(CsgNode::Leaf(0));
             nodes.push(CsgNode::Op(CsgOp::Union));
         }
-        let tree = CsgTree { nodes, bounds: None };
+        let tree = CsgTree::new(nodes);
         let mut scratch = CsgScratch::default();
         let (s, e) = tree.evaluate(&mut scratch, |l, out, _| out.push(iv(1.0, 2.0, l)));
         assert_eq!(e - s, 1);

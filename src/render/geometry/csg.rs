@@ -355,15 +355,20 @@ mod tests {
         // (l0 - (l1 u l2)) u (l3 n l4), and l0 n (l1 - l2): leaves 0 and 3
         // are missed by the ray; the others are [1, 2].
         let trees = [
-            vec![Leaf(0), Leaf(1), Leaf(2), Op(CsgOp::Union), Op(CsgOp::Difference), Leaf(3), Leaf(4)],
+            vec![
+                Leaf(0),
+                Leaf(1),
+                Leaf(2),
+                Op(CsgOp::Union),
+                Op(CsgOp::Difference),
+                Leaf(3),
+                Leaf(4),
+                Op(CsgOp::Intersection),
+                Op(CsgOp::Union),
+            ],
             vec![Leaf(0), Leaf(1), Leaf(2), Op(CsgOp::Difference), Op(CsgOp::Intersection)],
-        ];
-        let trees = trees.map(|mut t| {
-            if t.len() == 7 {
-                t.extend([Op(CsgOp::Intersection), Op(CsgOp::Union)]);
-            }
-            CsgTree::new(t)
-        });
+        ]
+        .map(CsgTree::new);
         for (tree, expected_calls) in trees.iter().zip([vec![0, 3], vec![0]]) {
             let mut called = Vec::new();
             let mut scratch = CsgScratch::default();

@@ -501,14 +501,21 @@ impl World {
                 // `visit` holds `scratch`, and the traversal needs its
                 // mailbox: the same step with the mailbox taken out.
                 let mut mailbox = std::mem::take(&mut scratch.octree_mailbox);
-                tree.traverse(&br, t_min, t_max, &mut mailbox, |i, t_max| {
-                    let top = self.objects[self.bounded[i as usize] as usize];
-                    if let Some(h) = self.hit_top(top, ray, t_min, *t_max, scratch) {
-                        *t_max = h.t;
-                        best = Some(h);
-                    }
-                    false
-                });
+                tree.traverse::<L>(
+                    &br,
+                    t_min,
+                    t_max,
+                    &mut mailbox,
+                    #[inline(always)]
+                    |i, t_max| {
+                        let top = self.objects[self.bounded[i as usize] as usize];
+                        if let Some(h) = self.hit_top(top, ray, t_min, *t_max, scratch) {
+                            *t_max = h.t;
+                            best = Some(h);
+                        }
+                        false
+                    },
+                );
                 scratch.octree_mailbox = mailbox;
             }
             SceneAccel::List => {
@@ -610,9 +617,14 @@ impl World {
                 // The traversal hands out an object in several leaves once,
                 // so it attenuates once.
                 let mut mailbox = std::mem::take(&mut scratch.octree_mailbox);
-                tree.traverse(&br, 0.0, t_max, &mut mailbox, |i, _| {
-                    self.attenuate(self.bounded[i as usize], ray, t_max, scratch, &mut s)
-                });
+                tree.traverse::<L>(
+                    &br,
+                    0.0,
+                    t_max,
+                    &mut mailbox,
+                    #[inline(always)]
+                    |i, _| self.attenuate(self.bounded[i as usize], ray, t_max, scratch, &mut s),
+                );
                 scratch.octree_mailbox = mailbox;
             }
             SceneAccel::List => {

@@ -2,21 +2,24 @@
 //! boxes into an octree of cubes, split in eight while a node holds more
 //! than "max objects per leaf" (within a depth limit, and only while a split
 //! separates the objects, see [`Octree::build`]); an object overlapping
-//! several leaves is listed in each. Each node keeps the box around its
-//! objects within its cell, and the tree every object's box. Unbounded
-//! objects are not in it (the world tests them separately).
+//! several leaves is listed in each. Each cell keeps the box around its
+//! objects within it (its content box), and the tree every object's box.
+//! Unbounded objects are not in it (the world tests them separately).
 //!
-//! Traversal is the parametric algorithm of Revelles, Ureña and Lastra
-//! (2000, "An efficient parametric algorithm for octree traversal"): the
-//! ray's crossing times of a node's three mid-planes, together with the
-//! node's entry and exit times, give the children the ray crosses in order,
-//! with no box test per child. The ray is mirrored so that every direction
-//! component is non-negative (the child index is flipped back by a mask),
-//! which leaves one rule for every ray. A node's interval is first clipped
-//! to its object box, so its children are only those the ray crosses
-//! there. It runs iteratively, nearer nodes first (the nearest child next,
-//! the others over a stack), and stops once the next node starts beyond the
-//! current `t_max`, so closest-hit queries stay ordered.
+//! A split node stores its eight children's content boxes side by side
+//! (structure of arrays, `f64`), so one visit tests all eight with SIMD
+//! lanes ([`Lanes`], two halves of four): the children the ray does not
+//! cross inside their content box are never loaded or pushed, and the ones
+//! it crosses come with their entry times. Their order needs no sorting: in
+//! the frame where the ray is mirrored so that every direction component
+//! is non-negative, a ray only ever moves from a child to one whose index
+//! has more bits set, so the children it crosses, taken in increasing
+//! mirrored index, are in the order the ray meets them (the order of the
+//! parametric traversal of Revelles, Ureña and Lastra 2000, without its
+//! mid-plane times). The walk is iterative, nearer children first (the
+//! nearest next, the others over a stack), and skips every waiting child
+//! whose entry lies beyond the current `t_max`, so closest-hit queries stop
+//! early.
 //!
 //! An object listed in several leaves is handed to the caller once per ray
 //! (a [`Mailbox`] of per-object ray stamps), and only if the ray crosses its
@@ -26,89 +29,128 @@
 
 use super::Real;
 use super::bvh::{Aabb, BoxRay};
+use super::simd::Lanes;
+use std::mem::MaybeUninit;
 
 /// Levels below the root at most.
 pub const MAX_DEPTH: u32 = 8;
 
-/// A ray crosses at most four of a node's children, the nearest of which
-/// is visited without the stack, so each level pushes at most three: the
-/// most a traversal stack ever holds.
-const STACK_SIZE: usize = 3 * MAX_DEPTH as usize + 3;
+/// A visit pushes at most seven children (the nearest one is taken next),
+/// and split nodes are at most `MAX_DEPTH` deep: the most a traversal stack
+/// ever holds.
+const STACK_SIZE: usize = 7 * MAX_DEPTH as usize + 1;
 
 /// Objects are put in every cell their box comes within this fraction of
-/// the root's size of: traversal computes a cell's entry and exit times with
-/// rounding, and an object touching a cell boundary must not fall between
-/// the two cells.
+/// the root's size of, and content boxes are widened by it: the ray's entry
+/// and exit times are computed with rounding, and an object touching a
+/// cell boundary must not fall between the two cells.
 const CELL_MARGIN: f64 = 1e-9;
 
-/// One cache line per node: a visit reads nothing else (the leaf's object
-/// list aside).
+/// The `count` of a child that is split (its `index` is a node).
+const SPLIT: u32 = u32::MAX;
+
+/// A split cell: its occupied children (those that are not empty leaves),
+/// child `c` being the octant on the high side of the mid-plane along axis
+/// `k` where bit `k` of `c` is set. The occupied children take the first
+/// lanes, in increasing `c`, so a node with at most four (a layer of
+/// objects only fills four octants) is decided by one test of four lanes.
 #[derive(Clone, Debug, PartialEq)]
 #[repr(C, align(64))]
 struct OctNode {
-    /// The cube's centre: where the mid-planes are.
-    mid: [f64; 3],
-    /// The box around the node's objects within its cell, rounded outwards
-    /// to `f32` (a ray through the empty part of a cell skips the subtree
-    /// or the object tests; a box a little too large only costs a test).
-    content_min: [f32; 3],
-    content_max: [f32; 3],
-    /// Index of the first of eight consecutive children; 0 for a leaf.
-    first_child: u32,
-    /// A leaf's objects: `items[start..start + len]`.
-    start: u32,
-    len: u32,
-    /// Bit c set where child c is not an empty leaf (the traversal skips
-    /// the others without loading them).
-    occupied: u8,
+    /// `bounds[half][side][axis][lane]`: the content boxes of the children
+    /// in lanes `4 half + lane`, minima (`side` 0) and maxima (1). An
+    /// unused lane's box is empty (`+inf` minima, `-inf` maxima).
+    bounds: [[[[f64; 4]; 3]; 2]; 2],
+    /// Per lane: a split child's node, or a leaf's first entry in `items`.
+    index: [u32; 8],
+    /// Per lane: [`SPLIT`], or a leaf's number of objects.
+    count: [u32; 8],
+    /// Per lane: its child's octant `c`.
+    octant: [u8; 8],
+    /// Per octant: the lane that holds it (if occupied).
+    lane: [u8; 8],
+    /// How many lanes are in use.
+    used: u8,
 }
 
-impl OctNode {
-    fn new(mid: [f64; 3]) -> OctNode {
-        OctNode {
-            mid,
-            content_min: [f32::INFINITY; 3],
-            content_max: [f32::NEG_INFINITY; 3],
-            first_child: 0,
-            start: 0,
-            len: 0,
-            occupied: 0,
-        }
-    }
-
-    fn is_leaf(&self) -> bool {
-        self.first_child == 0
-    }
-}
-
-/// An object's box rounded outwards to `f32`: tested before the object
-/// itself, it spares the exact test (a division and a square root for a
-/// sphere) for most objects of a leaf the ray passes beside. Kept once per
-/// object, not per leaf entry: an object straddling many leaves would
-/// otherwise multiply it.
+/// An object's box, its planes indexed by side as in [`OctNode::bounds`]
+/// (`planes[0]` the minima, `planes[1]` the maxima), kept once per object,
+/// not per leaf entry: an object straddling many leaves would otherwise
+/// multiply it. Tested before the object itself, it spares the exact test
+/// (a division and a square root for a sphere) for most objects of a leaf
+/// the ray passes beside.
 #[derive(Clone, Debug, PartialEq)]
 struct ObjectBox {
-    min: [f32; 3],
-    max: [f32; 3],
+    planes: [[f64; 3]; 2],
 }
 
 impl ObjectBox {
     fn new(b: &Aabb<f64>) -> ObjectBox {
-        ObjectBox { min: b.min.map(f32::from_f64_down), max: b.max.map(f32::from_f64_up) }
+        ObjectBox { planes: [b.min, b.max] }
+    }
+}
+
+/// The per-ray data of the box tests, in lanes: the ray's own inverse
+/// direction (infinite components included), with the scalar slab test's
+/// operations in its order, so that the NaN of `0 * inf` (an origin on a
+/// slab plane of a parallel ray) is ignored and errs towards a hit.
+struct RayLanes<L> {
+    o: [L; 3],
+    inv: [L; 3],
+    /// Per axis: the `bounds` or `planes` side of the near plane.
+    near: [usize; 3],
+    t_min: L,
+}
+
+impl<L: Lanes<4, f64>> RayLanes<L> {
+    #[inline(always)]
+    fn new(ray: &BoxRay<f64>, t_min: f64) -> RayLanes<L> {
+        RayLanes {
+            o: ray.o.map(L::splat),
+            inv: ray.inv_d.map(L::splat),
+            near: [ray.neg[0] & 1, ray.neg[1] & 1, ray.neg[2] & 1],
+            t_min: L::splat(t_min),
+        }
     }
 
-    /// The BVH's conservative slab test ([`Aabb::hit`], which never misses
-    /// a box the ray touches), on this box.
+    /// [`Aabb::hit`] (the BVH's conservative slab test, which never misses
+    /// a box the ray touches) on four object boxes at once, with its
+    /// operations in its order, so it decides as the scalar test does:
+    /// bit `j` set where the ray may cross `boxes[j]` in `(t_min, t_max)`.
     #[inline(always)]
-    fn crossed_by(&self, ray: &BoxRay<f64>, t_min: f64, t_max: f64) -> bool {
-        Aabb { min: self.min.map(f64::from), max: self.max.map(f64::from) }.hit(ray, t_min, t_max).is_some()
+    fn crosses(&self, boxes: [&ObjectBox; 4], t_max: f64) -> u32 {
+        let plane = |side: usize, k: usize| {
+            L::load(&[
+                boxes[0].planes[side][k],
+                boxes[1].planes[side][k],
+                boxes[2].planes[side][k],
+                boxes[3].planes[side][k],
+            ])
+        };
+        let (nx, ny, nz) = (self.near[0], self.near[1], self.near[2]);
+        let x0 = (plane(nx, 0) - self.o[0]) * self.inv[0];
+        let x1 = (plane(1 - nx, 0) - self.o[0]) * self.inv[0];
+        let y0 = (plane(ny, 1) - self.o[1]) * self.inv[1];
+        let y1 = (plane(1 - ny, 1) - self.o[1]) * self.inv[1];
+        let z0 = (plane(nz, 2) - self.o[2]) * self.inv[2];
+        let z1 = (plane(1 - nz, 2) - self.o[2]) * self.inv[2];
+        let near = x0.max(y0.max(z0.max(self.t_min)));
+        let far = x1.min(y1.min(z1));
+        // `far >= 0 ? far (1 + s) : far (1 - s)` is the larger product.
+        let widened = (far * L::splat(1.0 + f64::SLAB_SLACK)).max(far * L::splat(1.0 - f64::SLAB_SLACK));
+        near.le_mask(widened.min(L::splat(t_max)))
     }
 }
 
 /// An octree over object boxes.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Octree {
+    /// The split cells, the root first when it is split.
     nodes: Vec<OctNode>,
+    /// The root as a child: `(index, count)` as in [`OctNode`].
+    root: (u32, u32),
+    /// The root cell (a cube).
+    cube: Aabb<f64>,
     /// Leaf contents (input indices), each leaf's contiguous.
     items: Vec<u32>,
     /// Per input object (the size a [`Mailbox`] needs).
@@ -118,20 +160,18 @@ pub struct Octree {
 /// Per-thread state of octree queries: which objects the current query
 /// has already handed out (the query's stamp per object, a new stamp per
 /// query, so starting a query costs nothing and checking an object is one
-/// load), and the traversal stack, kept here so that a query neither
-/// allocates nor sets up a stack of its own.
+/// load).
 #[derive(Clone, Debug, Default)]
 pub struct Mailbox {
     stamps: Vec<u32>,
     current: u32,
-    stack: Vec<Pending>,
 }
 
 impl Mailbox {
+    #[inline(always)]
     fn begin(&mut self, objects: usize) {
         if self.stamps.len() < objects {
             self.stamps.resize(objects, 0);
-            self.stack.reserve(STACK_SIZE);
         }
         self.current = self.current.wrapping_add(1);
         if self.current == 0 {
@@ -146,32 +186,65 @@ fn overlaps(a: &Aabb<f64>, b: &Aabb<f64>, margin: f64) -> bool {
     (0..3).all(|k| a.min[k] <= b.max[k] + margin && b.min[k] <= a.max[k] + margin)
 }
 
-/// A node waiting to be visited, with the times the ray enters and leaves
-/// it.
-#[derive(Clone, Copy, Debug)]
-struct Pending {
-    node: u32,
-    enter: f64,
-    exit: f64,
-}
+/// `MIRRORED[flip][octants]`: bit `m` set where bit `m ^ flip` of
+/// `octants` is (eight bits), i.e. a set of octants in the mirrored
+/// frame's index order.
+const MIRRORED: [[u8; 256]; 8] = {
+    let mut table = [[0u8; 256]; 8];
+    let mut flip = 0;
+    while flip < 8 {
+        let mut mask = 0;
+        while mask < 256 {
+            let mut m = 0;
+            while m < 8 {
+                if mask >> (m ^ flip) & 1 == 1 {
+                    table[flip][mask] |= 1 << m;
+                }
+                m += 1;
+            }
+            mask += 1;
+        }
+        flip += 1;
+    }
+    table
+};
 
-/// Stands in for an infinite inverse direction component (a zero or
-/// subnormal component): every time stays a finite product or a clean
-/// +-inf, never 0 * inf, i.e. the traversal is exact for a ray whose
-/// component is +-1e-300 instead, which crosses the same cells (objects
-/// touching a cell boundary are listed on both sides).
-const HUGE_INVERSE: f64 = 1e300;
+impl OctNode {
+    /// Which lanes' children the ray crosses inside their content box
+    /// within `(t_min, t_max)` (bit `l` for lane `l`), and their entry
+    /// times.
+    #[inline(always)]
+    fn hit<L: Lanes<4, f64>>(&self, r: &RayLanes<L>, t_max: L) -> (u32, [f64; 8]) {
+        let mut near = [0.0; 8];
+        let (low, low_near) = self.half_hit(0, r, t_max);
+        near[..4].copy_from_slice(&low_near.to_array());
+        if self.used <= 4 {
+            return (low, near);
+        }
+        let (high, high_near) = self.half_hit(1, r, t_max);
+        near[4..].copy_from_slice(&high_near.to_array());
+        (low | (high << 4), near)
+    }
 
-/// `f64::max` and `min` without their NaN rules (a single instruction each;
-/// no time here is NaN, see [`HUGE_INVERSE`]).
-#[inline(always)]
-fn larger(a: f64, b: f64) -> f64 {
-    if a > b { a } else { b }
-}
-
-#[inline(always)]
-fn smaller(a: f64, b: f64) -> f64 {
-    if a < b { a } else { b }
+    /// [`OctNode::hit`] on children `4 half .. 4 half + 4`: the slab test
+    /// without the widened far distance (content boxes carry a margin far
+    /// larger than its rounding).
+    // Written out, not as closures: the AVX build needs every step inlined
+    // into the caller compiled with AVX.
+    #[inline(always)]
+    fn half_hit<L: Lanes<4, f64>>(&self, half: usize, r: &RayLanes<L>, t_max: L) -> (u32, L) {
+        let b = &self.bounds[half];
+        let (nx, ny, nz) = (r.near[0], r.near[1], r.near[2]);
+        let x0 = (L::load(&b[nx][0]) - r.o[0]) * r.inv[0];
+        let y0 = (L::load(&b[ny][1]) - r.o[1]) * r.inv[1];
+        let z0 = (L::load(&b[nz][2]) - r.o[2]) * r.inv[2];
+        let x1 = (L::load(&b[1 - nx][0]) - r.o[0]) * r.inv[0];
+        let y1 = (L::load(&b[1 - ny][1]) - r.o[1]) * r.inv[1];
+        let z1 = (L::load(&b[1 - nz][2]) - r.o[2]) * r.inv[2];
+        let near = x0.max(y0.max(z0.max(r.t_min)));
+        let far = x1.min(y1.min(z1.min(t_max)));
+        (near.le_mask(far), near)
+    }
 }
 
 impl Octree {
@@ -180,7 +253,13 @@ impl Octree {
     /// octants: a node stays a leaf when splitting it would leave each
     /// octant, on average, with 7/8 or more of its objects.
     pub fn build(boxes: &[Aabb<f64>], max_per_leaf: usize) -> Octree {
-        let mut tree = Octree { boxes: boxes.iter().map(ObjectBox::new).collect(), ..Octree::default() };
+        let mut tree = Octree {
+            nodes: Vec::new(),
+            root: (0, 0),
+            cube: Aabb::EMPTY,
+            items: Vec::new(),
+            boxes: boxes.iter().map(ObjectBox::new).collect(),
+        };
         if boxes.is_empty() {
             return tree;
         }
@@ -202,43 +281,46 @@ impl Octree {
         let half = 0.5 * size * (1.0 + 1e-9) + 1e-300;
         let low: [f64; 3] = std::array::from_fn(|k| root.min[k] - 1e-9 * half);
         let cube = Aabb { min: low, max: low.map(|l| l + 2.0 * half) };
-        let centre = low.map(|l| l + half);
-        tree.nodes.push(OctNode::new(centre));
         let all: Vec<u32> = (0..boxes.len() as u32).filter(|&i| !boxes[i as usize].is_empty()).collect();
         let margin = CELL_MARGIN * 2.0 * half;
-        tree.fill(0, cube, all, boxes, max_per_leaf.max(1), margin, 0);
+        tree.root = tree.fill(cube, all, boxes, max_per_leaf.max(1), margin, 0).0;
+        tree.cube = cube;
         tree
     }
 
+    /// Puts `items` into the cell `cube`: a leaf, or a split node whose
+    /// children are filled in turn. Returns the cell as a child
+    /// `(index, count)` and its content box.
     #[allow(clippy::too_many_arguments)]
     fn fill(
         &mut self,
-        node: usize,
         cube: Aabb<f64>,
         items: Vec<u32>,
         boxes: &[Aabb<f64>],
         max: usize,
         margin: f64,
         depth: u32,
-    ) {
+    ) -> ((u32, u32), Aabb<f64>) {
+        if items.is_empty() {
+            return ((0, 0), Aabb::EMPTY);
+        }
         let mut content = Aabb::EMPTY;
         for &i in &items {
             content.grow(&boxes[i as usize]);
         }
-        let n = &mut self.nodes[node];
-        n.content_min =
-            std::array::from_fn(|k| f32::from_f64_down((content.min[k] - margin).max(cube.min[k] - margin)));
-        n.content_max =
-            std::array::from_fn(|k| f32::from_f64_up((content.max[k] + margin).min(cube.max[k] + margin)));
+        let content = Aabb {
+            min: std::array::from_fn(|k| (content.min[k] - margin).max(cube.min[k] - margin)),
+            max: std::array::from_fn(|k| (content.max[k] + margin).min(cube.max[k] + margin)),
+        };
         let make_leaf = |tree: &mut Octree, items: Vec<u32>| {
-            tree.nodes[node].start = tree.items.len() as u32;
-            tree.nodes[node].len = items.len() as u32;
+            let leaf = (tree.items.len() as u32, items.len() as u32);
             tree.items.extend(items);
+            (leaf, content)
         };
         if items.len() <= max || depth >= MAX_DEPTH {
             return make_leaf(self, items);
         }
-        let mid = self.nodes[node].mid;
+        let mid: [f64; 3] = std::array::from_fn(|k| 0.5 * (cube.min[k] + cube.max[k]));
         let children: Vec<(Aabb<f64>, Vec<u32>)> = (0..8)
             .map(|c| {
                 let pick = |k: usize, bit: usize| {
@@ -259,34 +341,49 @@ impl Octree {
         if listed >= 7 * items.len() {
             return make_leaf(self, items);
         }
-        let first = self.nodes.len();
-        self.nodes[node].first_child = first as u32;
-        self.nodes[node].occupied =
-            children.iter().enumerate().fold(0, |m, (c, (_, inside))| m | ((!inside.is_empty() as u8) << c));
-        for (cb, _) in &children {
-            let centre = std::array::from_fn(|k| 0.5 * (cb.min[k] + cb.max[k]));
-            self.nodes.push(OctNode::new(centre));
-        }
+        let me = self.nodes.len();
+        self.nodes.push(OctNode {
+            bounds: [[[[f64::INFINITY; 4]; 3], [[f64::NEG_INFINITY; 4]; 3]]; 2],
+            index: [0; 8],
+            count: [0; 8],
+            octant: [0; 8],
+            lane: [0; 8],
+            used: 0,
+        });
         for (c, (cb, inside)) in children.into_iter().enumerate() {
-            self.fill(first + c, cb, inside, boxes, max, margin, depth + 1);
+            if inside.is_empty() {
+                continue;
+            }
+            let ((index, count), b) = self.fill(cb, inside, boxes, max, margin, depth + 1);
+            let n = &mut self.nodes[me];
+            let l = n.used as usize;
+            n.used += 1;
+            (n.index[l], n.count[l], n.octant[l], n.lane[c]) = (index, count, c as u8, l as u8);
+            for k in 0..3 {
+                n.bounds[l / 4][0][k][l % 4] = b.min[k];
+                n.bounds[l / 4][1][k][l % 4] = b.max[k];
+            }
         }
+        ((me as u32, SPLIT), content)
     }
 
-    /// Number of nodes (for statistics).
+    /// Number of cells, leaves and split ones (for statistics).
     pub fn len(&self) -> usize {
-        self.nodes.len()
+        if self.boxes.is_empty() { 0 } else { 1 + 8 * self.nodes.len() }
     }
 
     pub fn is_empty(&self) -> bool {
-        self.nodes.is_empty()
+        self.len() == 0
     }
 
     /// Visits, once each, the objects of the leaves the ray crosses in
     /// `(t_min, t_max)`, nearer leaves first; `visit(object, &mut t_max)`
     /// may shrink `t_max` and returns `true` to stop. `mailbox` is the
     /// calling thread's (any one will do; it is only reused to save
-    /// allocating per ray).
-    pub fn traverse(
+    /// allocating per ray). The children's box tests run in lanes `L`
+    /// (the caller's choice of instruction set, as for the scene BVH).
+    #[inline(always)]
+    pub fn traverse<L: Lanes<4, f64>>(
         &self,
         ray: &BoxRay<f64>,
         t_min: f64,
@@ -294,98 +391,107 @@ impl Octree {
         mailbox: &mut Mailbox,
         mut visit: impl FnMut(u32, &mut f64) -> bool,
     ) {
-        if self.nodes.is_empty() {
+        if self.boxes.is_empty() {
             return;
         }
-        mailbox.begin(self.boxes.len());
-        let Mailbox { stamps, current, stack } = mailbox;
-        let current = *current;
-        stack.clear();
         let mut t_max = t_max;
-        let inv: [f64; 3] = ray.inv_d.map(|v| if v.is_finite() { v } else { HUGE_INVERSE.copysign(v) });
-        let o = ray.o;
-        // In the mirrored frame every direction component is non-negative,
-        // so a node's "near" child along an axis is the low one; `flip`
-        // maps mirrored child indices back.
-        let flip = (0..3).fold(0usize, |f, k| f | (((inv[k] < 0.0) as usize) << k));
-        // The root's interval is the query's: the root's object box clips
-        // it like every node's. The nearest child crossed is visited next
-        // without going through the stack.
-        let mut next = Some(Pending { node: 0, enter: t_min, exit: t_max });
-        while let Some(Pending { node, enter, exit }) = next.take().or_else(|| stack.pop()) {
-            if enter > t_max {
-                // Everything still on the stack starts later still.
-                break;
-            }
-            // Where the ray crosses the cell only through its empty part
-            // (outside the box around its objects), the subtree or the
-            // leaf's object tests are skipped.
-            let n = &self.nodes[node as usize];
-            let (mut enter, mut exit) = (enter, smaller(exit, t_max));
-            for k in 0..3 {
-                let (a, c) =
-                    ((n.content_min[k] as f64 - o[k]) * inv[k], (n.content_max[k] as f64 - o[k]) * inv[k]);
-                enter = larger(enter, smaller(a, c));
-                exit = smaller(exit, larger(a, c));
-            }
-            if enter > exit {
-                continue;
-            }
-            // From here on the interval is the part of the cell's inside
-            // the object box: the children are only the ones the ray
-            // crosses there, and theirs the parts of it inside them.
-            if n.is_leaf() {
-                for &i in &self.items[n.start as usize..(n.start + n.len) as usize] {
-                    // An object is stamped when first met whether or not the
-                    // ray crosses its box: the test over `(t_min, t_max)`
-                    // fails again in any later leaf, as `t_max` only shrinks.
-                    let stamp = &mut stamps[i as usize];
-                    if *stamp != current {
-                        *stamp = current;
-                        if self.boxes[i as usize].crossed_by(ray, t_min, t_max) && visit(i, &mut t_max) {
+        mailbox.begin(self.boxes.len());
+        let Mailbox { stamps, current } = mailbox;
+        let current = *current;
+        // In the frame where the ray is mirrored so that every direction
+        // component is non-negative, `flip` maps child indices back.
+        let flip = ray.neg[0] & 1 | (ray.neg[1] & 1) << 1 | (ray.neg[2] & 1) << 2;
+        let r = RayLanes::<L>::new(ray, t_min);
+        // Entries are written before they are read (below `sp`), so the
+        // stack needs no initialisation.
+        let mut stack: [MaybeUninit<(f64, u32, u32)>; STACK_SIZE] =
+            [const { MaybeUninit::uninit() }; STACK_SIZE];
+        let mut sp = 0usize;
+        let (mut index, mut count) = self.root;
+        loop {
+            if count == SPLIT {
+                // SAFETY: `fill` only stores indices of nodes it pushed.
+                let n = unsafe { self.nodes.get_unchecked(index as usize) };
+                let (mask, near) = n.hit(&r, L::splat(t_max));
+                if mask != 0 && mask & (mask - 1) == 0 {
+                    // One child crossed (the common case deep in the tree):
+                    // no order to find.
+                    let c = mask.trailing_zeros() as usize;
+                    (index, count) = (n.index[c], n.count[c]);
+                    continue;
+                }
+                if mask != 0 {
+                    // The crossed children in the order the ray meets them:
+                    // increasing octant in the mirrored frame. The nearest
+                    // next; the others wait, farthest lowest.
+                    let mut octants = 0usize;
+                    // (A NaN ray crosses unused lanes too.)
+                    let mut lanes = mask & ((1 << n.used) - 1);
+                    while lanes != 0 {
+                        octants |= 1 << n.octant[lanes.trailing_zeros() as usize];
+                        lanes &= lanes - 1;
+                    }
+                    let mut mirrored = MIRRORED[flip & 7][octants & 0xff] as u32;
+                    let first = n.lane[(mirrored.trailing_zeros() as usize ^ flip) & 7] as usize;
+                    mirrored &= mirrored - 1;
+                    while mirrored != 0 {
+                        let m = 31 - mirrored.leading_zeros() as usize;
+                        mirrored ^= 1 << m;
+                        let l = n.lane[(m ^ flip) & 7] as usize;
+                        stack[sp] = MaybeUninit::new((near[l], n.index[l], n.count[l]));
+                        sp += 1;
+                    }
+                    (index, count) = (n.index[first], n.count[first]);
+                    continue;
+                }
+            } else {
+                // Four entries at a time: the stamps first (an object
+                // listed in several leaves is mostly met again in a later
+                // one, where it costs a load), then one box test for the
+                // new ones. An object is stamped when first met whether or
+                // not the ray crosses its box: the test over
+                // `(t_min, t_max)` fails again in any later leaf, as
+                // `t_max` only shrinks.
+                let entries = &self.items[index as usize..(index + count) as usize];
+                for chunk in entries.chunks(4) {
+                    // A short last chunk repeats its last entry, masked off.
+                    let mut lanes = [chunk[chunk.len() - 1]; 4];
+                    lanes[..chunk.len()].copy_from_slice(chunk);
+                    let mut new = 0;
+                    for (j, &i) in chunk.iter().enumerate() {
+                        let stamp = &mut stamps[i as usize];
+                        if *stamp != current {
+                            *stamp = current;
+                            new |= 1 << j;
+                        }
+                    }
+                    if new == 0 {
+                        continue;
+                    }
+                    // SAFETY: `fill` lists only indices of `boxes`.
+                    let boxes = lanes.map(|i| unsafe { self.boxes.get_unchecked(i as usize) });
+                    let mut hit = r.crosses(boxes, t_max) & new;
+                    while hit != 0 {
+                        let i = lanes[hit.trailing_zeros() as usize];
+                        hit &= hit - 1;
+                        if visit(i, &mut t_max) {
                             return;
                         }
                     }
                 }
-                continue;
             }
-            // The mid-plane crossings. The first child crossed lies beyond
-            // every mid-plane crossed before the node is entered; the ray
-            // moves to the next child at each crossing inside
-            // `[enter, exit)`. The children are generated from the last
-            // one back, so that the stack pops them nearest first.
-            let tm: [f64; 3] = std::array::from_fn(|k| (n.mid[k] - o[k]) * inv[k]);
-            let first = (0..3).fold(0usize, |c, k| c | (((tm[k] < enter) as usize) << k));
-            let crossed = (0..3).fold(0usize, |c, k| c | (((tm[k] >= enter && tm[k] < exit) as usize) << k));
-            let mut axes = [0usize, 1, 2];
-            // The interval inside the object box mostly crosses one
-            // mid-plane or none; only two or three need sorting by time.
-            if crossed & crossed.wrapping_sub(1) != 0 {
-                if tm[axes[0]] < tm[axes[1]] {
-                    axes.swap(0, 1);
+            // The next waiting child that starts before the nearest hit.
+            loop {
+                if sp == 0 {
+                    return;
                 }
-                if tm[axes[1]] < tm[axes[2]] {
-                    axes.swap(1, 2);
+                sp -= 1;
+                // SAFETY: slots below `sp` were written by the pushes above.
+                let (entry, i, c) = unsafe { stack[sp].assume_init() };
+                if entry <= t_max {
+                    (index, count) = (i, c);
+                    break;
                 }
-                if tm[axes[0]] < tm[axes[1]] {
-                    axes.swap(0, 1);
-                }
-            }
-            let mut child = first | crossed;
-            let mut until = exit;
-            for &k in &axes {
-                if crossed >> k & 1 == 1 {
-                    let real = child ^ flip;
-                    if n.occupied >> real & 1 == 1 {
-                        stack.push(Pending { node: n.first_child + real as u32, enter: tm[k], exit: until });
-                    }
-                    child ^= 1 << k;
-                    until = tm[k];
-                }
-            }
-            let real = first ^ flip;
-            if n.occupied >> real & 1 == 1 {
-                next = Some(Pending { node: n.first_child + real as u32, enter, exit: until });
             }
         }
     }
@@ -393,7 +499,101 @@ impl Octree {
 
 #[cfg(test)]
 mod tests {
+    use super::super::simd::F64x2x2;
     use super::*;
+
+    /// A cell of the tree as the tests see it.
+    struct Cell {
+        cube: Aabb<f64>,
+        depth: u32,
+        /// A leaf's number of objects; `None` where the cell is split.
+        leaf: Option<u32>,
+    }
+
+    impl Octree {
+        /// Every cell, parents before children.
+        fn cells(&self) -> Vec<Cell> {
+            let mut out = Vec::new();
+            if self.is_empty() {
+                return out;
+            }
+            let mut todo = vec![(self.root, self.cube, 0)];
+            while let Some(((index, count), cube, depth)) = todo.pop() {
+                if count != SPLIT {
+                    out.push(Cell { cube, depth, leaf: Some(count) });
+                    continue;
+                }
+                out.push(Cell { cube, depth, leaf: None });
+                let n = &self.nodes[index as usize];
+                let mid: [f64; 3] = std::array::from_fn(|k| 0.5 * (cube.min[k] + cube.max[k]));
+                for c in 0..8 {
+                    let pick = |k: usize| {
+                        if c >> k & 1 == 0 { (cube.min[k], mid[k]) } else { (mid[k], cube.max[k]) }
+                    };
+                    let child = Aabb {
+                        min: std::array::from_fn(|k| pick(k).0),
+                        max: std::array::from_fn(|k| pick(k).1),
+                    };
+                    let used = &n.octant[..n.used as usize];
+                    let child_ref = match used.iter().position(|&o| o as usize == c) {
+                        Some(l) => {
+                            assert_eq!(n.lane[c] as usize, l);
+                            (n.index[l], n.count[l])
+                        }
+                        None => (0, 0),
+                    };
+                    todo.push((child_ref, child, depth + 1));
+                }
+            }
+            out
+        }
+
+        /// [`Octree::traverse`] in the baseline lanes and, where the CPU has
+        /// AVX2, also in AVX lanes, which must visit the same objects in
+        /// the same order with the same `t_max` handed back.
+        fn walk(
+            &self,
+            ray: &BoxRay<f64>,
+            t_min: f64,
+            t_max: f64,
+            mailbox: &mut Mailbox,
+            mut visit: impl FnMut(u32, &mut f64) -> bool,
+        ) {
+            let mut record = Vec::new();
+            self.traverse::<F64x2x2>(ray, t_min, t_max, mailbox, |i, t| {
+                let stop = visit(i, t);
+                record.push((i, t.to_bits(), stop));
+                stop
+            });
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx2") {
+                let mut replay = record.iter();
+                // SAFETY: the CPU has AVX2 (checked just above).
+                unsafe {
+                    walk_avx(self, ray, t_min, t_max, mailbox, &mut |i, t| {
+                        let &(want, t_bits, stop) = replay.next().expect("AVX visits more objects");
+                        assert_eq!(i, want, "AVX visits another object");
+                        *t = f64::from_bits(t_bits);
+                        stop
+                    })
+                };
+                assert!(replay.next().is_none(), "AVX visits fewer objects");
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn walk_avx(
+        tree: &Octree,
+        ray: &BoxRay<f64>,
+        t_min: f64,
+        t_max: f64,
+        mailbox: &mut Mailbox,
+        visit: &mut dyn FnMut(u32, &mut f64) -> bool,
+    ) {
+        tree.traverse::<super::super::simd::F64x4>(ray, t_min, t_max, mailbox, visit);
+    }
 
     #[test]
     fn leaves_hold_at_most_max_and_rays_find_every_box() {
@@ -407,10 +607,10 @@ mod tests {
         assert!(tree.len() > 8);
         // The boxes do not overlap, so no leaf above the depth limit holds
         // more than four.
-        assert!(tree.nodes.iter().all(|n| !n.is_leaf() || n.len <= 4));
+        assert!(tree.cells().iter().all(|c| c.leaf.is_none_or(|len| len <= 4)));
         let ray = BoxRay::new([-1.0, 3.05, 2.05], [1.0, 0.0, 0.0]);
         let mut seen = Vec::new();
-        tree.traverse(&ray, 0.0, f64::INFINITY, &mut Mailbox::default(), |i, _| {
+        tree.walk(&ray, 0.0, f64::INFINITY, &mut Mailbox::default(), |i, _| {
             seen.push(i);
             false
         });
@@ -421,6 +621,150 @@ mod tests {
         let crossed: Vec<u32> = (0..10).map(|x| 200 + 30 + x).collect();
         assert!(crossed.iter().all(|c| seen.contains(c)), "{seen:?}");
         assert!(seen.len() < 40, "{} boxes visited", seen.len());
+    }
+
+    #[test]
+    fn leaves_are_visited_in_the_order_the_ray_meets_them() {
+        // A row of boxes along each axis, crossed both ways: the objects come
+        // out nearest first whatever the direction's signs (the mirrored
+        // octant order), with no sorting by distance.
+        let boxes: Vec<Aabb<f64>> = (0..16)
+            .flat_map(|i| {
+                let along = |k: usize| {
+                    let mut c = [0.5; 3];
+                    c[k] = i as f64 + 0.5;
+                    Aabb { min: c.map(|x| x - 0.3), max: c.map(|x| x + 0.3) }
+                };
+                [along(0), along(1), along(2)]
+            })
+            .collect();
+        let tree = Octree::build(&boxes, 1);
+        for k in 0..3 {
+            for sign in [1.0, -1.0] {
+                let mut o = [0.5; 3];
+                o[k] = if sign > 0.0 { -1.0 } else { 17.0 };
+                let mut d = [0.0; 3];
+                d[k] = sign;
+                // Slightly off the axis, so that no component is zero.
+                d[(k + 1) % 3] = 1e-3 * sign;
+                let mut seen = Vec::new();
+                tree.walk(&BoxRay::new(o, d), 0.0, f64::INFINITY, &mut Mailbox::default(), |i, _| {
+                    if i as usize % 3 == k {
+                        seen.push(i as usize / 3);
+                    }
+                    false
+                });
+                let mut want: Vec<usize> = (0..16).collect();
+                if sign < 0.0 {
+                    want.reverse();
+                }
+                assert_eq!(seen, want, "axis {k}, sign {sign}");
+            }
+        }
+    }
+
+    /// Rays for the slab tests: origins inside, outside and exactly on the
+    /// boxes' planes, directions with zero and negative zero components.
+    fn slab_rays(stream: &mut Stream, boxes: &[Aabb<f64>]) -> Vec<BoxRay<f64>> {
+        (0..4000)
+            .map(|i| {
+                let mut o: [f64; 3] = std::array::from_fn(|_| stream.range(-4.0, 4.0));
+                if i % 3 == 0 {
+                    let b = &boxes[stream.next() as usize % boxes.len()];
+                    let k = stream.next() as usize % 3;
+                    o[k] = if i % 2 == 0 { b.min[k] } else { b.max[k] };
+                }
+                let mut d: [f64; 3] = std::array::from_fn(|_| stream.range(-1.0, 1.0));
+                match i % 5 {
+                    0 => d[i % 3] = 0.0,
+                    1 => d[i % 3] = -0.0,
+                    _ => {}
+                }
+                if i == 17 {
+                    return BoxRay::new([f64::NAN; 3], [f64::NAN; 3]);
+                }
+                BoxRay::new(o, d)
+            })
+            .collect()
+    }
+
+    /// `RayLanes::crosses` in lanes `L` on every run of four boxes, as masks.
+    fn lane_crossings<L: Lanes<4, f64>>(
+        ray: &BoxRay<f64>,
+        boxes: &[ObjectBox],
+        t_min: f64,
+        t_max: f64,
+    ) -> Vec<u32> {
+        let r = RayLanes::<L>::new(ray, t_min);
+        boxes.chunks_exact(4).map(|c| r.crosses([&c[0], &c[1], &c[2], &c[3]], t_max)).collect()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn lane_crossings_avx(ray: &BoxRay<f64>, boxes: &[ObjectBox], t_min: f64, t_max: f64) -> Vec<u32> {
+        lane_crossings::<super::super::simd::F64x4>(ray, boxes, t_min, t_max)
+    }
+
+    #[test]
+    fn object_box_lanes_decide_as_the_scalar_slab_test() {
+        let mut stream = Stream::new(5);
+        // Random boxes, flat ones (a rectangle's box) and an empty one.
+        let mut boxes = random_boxes(&mut stream, 397);
+        boxes.push(Aabb { min: [-1.0, 0.5, -1.0], max: [1.0, 0.5, 1.0] });
+        boxes.push(Aabb { min: [0.25; 3], max: [0.25; 3] });
+        boxes.push(Aabb::EMPTY);
+        let lanes: Vec<ObjectBox> = boxes.iter().map(ObjectBox::new).collect();
+        let mut crossed = 0;
+        for ray in slab_rays(&mut stream, &boxes) {
+            for (t_min, t_max) in [(0.0, f64::INFINITY), (0.5, 3.0), (-2.0, 0.0)] {
+                let scalar: Vec<u32> = boxes
+                    .chunks_exact(4)
+                    .map(|c| (0..4).fold(0, |m, j| m | (c[j].hit(&ray, t_min, t_max).is_some() as u32) << j))
+                    .collect();
+                assert_eq!(lane_crossings::<F64x2x2>(&ray, &lanes, t_min, t_max), scalar, "{ray:?}");
+                #[cfg(target_arch = "x86_64")]
+                if std::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU has AVX2 (checked just above).
+                    assert_eq!(unsafe { lane_crossings_avx(&ray, &lanes, t_min, t_max) }, scalar);
+                }
+                crossed += scalar.iter().map(|m| m.count_ones()).sum::<u32>();
+            }
+        }
+        assert!(crossed > 10_000, "{crossed}: the rays must meet the boxes");
+    }
+
+    #[test]
+    fn child_lanes_never_miss_a_child_the_scalar_test_finds() {
+        // The node test (without the widened far distance) against the
+        // scalar slab test on each child's content box: every child the
+        // scalar test finds is found, the empty lanes never.
+        let mut stream = Stream::new(9);
+        let boxes = random_boxes(&mut stream, 600);
+        let tree = Octree::build(&boxes, 2);
+        assert!(tree.nodes.iter().any(|n| n.used > 4) && tree.nodes.iter().any(|n| n.used <= 4));
+        let mut found = 0;
+        for ray in slab_rays(&mut stream, &boxes) {
+            let nan = ray.o[0].is_nan();
+            let r = RayLanes::<F64x2x2>::new(&ray, 0.0);
+            for n in &tree.nodes {
+                let (mask, _) = n.hit(&r, F64x2x2::splat(f64::INFINITY));
+                for l in 0..8 {
+                    let b = &n.bounds[l / 4];
+                    let content = Aabb {
+                        min: std::array::from_fn(|k| b[0][k][l % 4]),
+                        max: std::array::from_fn(|k| b[1][k][l % 4]),
+                    };
+                    if l < n.used as usize && content.hit(&ray, 0.0, f64::INFINITY).is_some() {
+                        assert!(mask >> l & 1 == 1, "{ray:?} misses lane {l} of {n:?}");
+                        found += 1;
+                    }
+                    if l >= n.used as usize && !nan && l < 4.max(n.used as usize) {
+                        assert!(mask >> l & 1 == 0, "{ray:?} crosses unused lane {l}");
+                    }
+                }
+            }
+        }
+        assert!(found > 10_000, "{found}");
     }
 
     /// The renderer's own generator as a fixed, reproducible stream for
@@ -490,14 +834,15 @@ mod tests {
     /// one of the tree's mid-planes; directions with zero (and negative
     /// zero) components among them.
     fn random_rays(stream: &mut Stream, tree: &Octree, count: usize) -> Vec<([f64; 3], [f64; 3])> {
+        let cells = tree.cells();
         (0..count)
             .map(|i| {
                 let spread = if i % 2 == 0 { 5.0 } else { 9.0 };
                 let mut o: [f64; 3] = std::array::from_fn(|_| stream.range(-spread, spread));
                 if i % 3 == 0 {
-                    let node = &tree.nodes[stream.next() as usize % tree.nodes.len()];
+                    let cube = &cells[stream.next() as usize % cells.len()].cube;
                     let k = stream.next() as usize % 3;
-                    o[k] = node.mid[k];
+                    o[k] = 0.5 * (cube.min[k] + cube.max[k]);
                 }
                 let mut d: [f64; 3] = std::array::from_fn(|_| stream.range(-1.0, 1.0));
                 match i % 7 {
@@ -533,7 +878,7 @@ mod tests {
                     .filter_map(|(i, b)| Some((first_crossing(o, d, b, t_min, f64::INFINITY)?, i as u32)))
                     .min_by(|a, b| a.0.total_cmp(&b.0));
                 let mut found: Option<(f64, u32)> = None;
-                tree.traverse(&ray, t_min, f64::INFINITY, &mut mailbox, |i, t_max| {
+                tree.walk(&ray, t_min, f64::INFINITY, &mut mailbox, |i, t_max| {
                     if let Some(t) = first_crossing(o, d, &boxes[i as usize], t_min, *t_max) {
                         *t_max = t;
                         found = Some((t, i));
@@ -556,7 +901,7 @@ mod tests {
                 let ray = BoxRay::new(o, d);
                 let t_max = if stream.unit() < 0.3 { f64::INFINITY } else { stream.range(0.5, 20.0) };
                 let mut visits = Vec::new();
-                tree.traverse(&ray, 0.0, t_max, &mut mailbox, |i, _| {
+                tree.walk(&ray, 0.0, t_max, &mut mailbox, |i, _| {
                     visits.push(i);
                     false
                 });
@@ -590,20 +935,13 @@ mod tests {
         boxes.push(Aabb { min: [-4.0; 3], max: [-3.9; 3] });
         boxes.push(Aabb { min: [4.0; 3], max: [4.1; 3] });
         let tree = Octree::build(&boxes, 2);
-        fn depth(tree: &Octree, node: usize) -> u32 {
-            let n = &tree.nodes[node];
-            if n.is_leaf() {
-                0
-            } else {
-                1 + (0..8).map(|c| depth(tree, n.first_child as usize + c)).max().unwrap()
-            }
-        }
-        assert_eq!(depth(&tree, 0), MAX_DEPTH);
-        let full = tree.nodes.iter().filter(|n| n.is_leaf() && n.len == 20).count();
+        let cells = tree.cells();
+        assert_eq!(cells.iter().map(|c| c.depth).max(), Some(MAX_DEPTH));
+        let full = cells.iter().filter(|c| c.leaf == Some(20)).count();
         assert_eq!(full, 1);
         let ray = BoxRay::new([point[0], point[1], -10.0], [0.0, 0.0, 1.0]);
         let mut visits = Vec::new();
-        tree.traverse(&ray, 0.0, f64::INFINITY, &mut Mailbox::default(), |i, _| {
+        tree.walk(&ray, 0.0, f64::INFINITY, &mut Mailbox::default(), |i, _| {
             visits.push(i);
             false
         });
@@ -628,7 +966,7 @@ mod tests {
         assert_eq!(tree.len(), 1);
         let ray = BoxRay::new([-10.0, 0.1, 0.2], [1.0, 0.0, 0.0]);
         let mut visits = Vec::new();
-        tree.traverse(&ray, 0.0, f64::INFINITY, &mut Mailbox::default(), |i, _| {
+        tree.walk(&ray, 0.0, f64::INFINITY, &mut Mailbox::default(), |i, _| {
             visits.push(i);
             false
         });

@@ -46,34 +46,43 @@ const STACK_SIZE: usize = 7 * MAX_DEPTH as usize + 1;
 /// cell boundary must not fall between the two cells.
 const CELL_MARGIN: f64 = 1e-9;
 
-/// The `count` of a child that is split (its `index` is a node).
-const SPLIT: u32 = u32::MAX;
+/// The `count` of a split child with at most four occupied octants (its
+/// `index` is a [`Quad`]).
+const QUAD: u32 = u32::MAX;
+/// The `count` of a split child with more (its `index` is an [`Oct`]).
+const OCT: u32 = u32::MAX - 1;
 
 /// A split cell: its occupied children (those that are not empty leaves),
 /// child `c` being the octant on the high side of the mid-plane along axis
-/// `k` where bit `k` of `c` is set. The occupied children take the first
-/// lanes, in increasing `c`, so a node with at most four (a layer of
-/// objects only fills four octants) is decided by one test of four lanes.
+/// `k` where bit `k` of `c` is set, in `N = 4 H` lanes. The occupied
+/// children take the first lanes, in increasing `c`. A cell with at most
+/// four (a layer of objects only fills four octants) is a [`Quad`]: one
+/// test of four lanes, and four cache lines, like a node of the scene BVH.
 #[derive(Clone, Debug, PartialEq)]
 #[repr(C, align(64))]
-struct OctNode {
+struct SplitNode<const N: usize, const H: usize> {
     /// `bounds[half][side][axis][lane]`: the content boxes of the children
     /// in lanes `4 half + lane`, minima (`side` 0) and maxima (1). An
     /// unused lane's box is empty (`+inf` minima, `-inf` maxima).
-    bounds: [[[[f64; 4]; 3]; 2]; 2],
+    bounds: [[[[f64; 4]; 3]; 2]; H],
     /// Per lane: a split child's node, or a leaf's first entry in `items`.
-    index: [u32; 8],
-    /// Per lane: [`SPLIT`], or a leaf's number of objects.
-    count: [u32; 8],
+    index: [u32; N],
+    /// Per lane: [`QUAD`], [`OCT`], or a leaf's number of objects.
+    count: [u32; N],
     /// Per lane: its child's octant `c`.
-    octant: [u8; 8],
+    octant: [u8; N],
     /// Per octant: the lane that holds it (if occupied).
     lane: [u8; 8],
     /// How many lanes are in use.
     used: u8,
 }
 
-/// An object's box, its planes indexed by side as in [`OctNode::bounds`]
+/// A split cell of at most four occupied octants: 256 bytes.
+type Quad = SplitNode<4, 1>;
+/// A split cell of five to eight: 512 bytes.
+type Oct = SplitNode<8, 2>;
+
+/// An object's box, its planes indexed by side as in [`SplitNode::bounds`]
 /// (`planes[0]` the minima, `planes[1]` the maxima), kept once per object,
 /// not per leaf entry: an object straddling many leaves would otherwise
 /// multiply it. Tested before the object itself, it spares the exact test
@@ -145,9 +154,10 @@ impl<L: Lanes<4, f64>> RayLanes<L> {
 /// An octree over object boxes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Octree {
-    /// The split cells, the root first when it is split.
-    nodes: Vec<OctNode>,
-    /// The root as a child: `(index, count)` as in [`OctNode`].
+    /// The split cells, by number of occupied octants.
+    quads: Vec<Quad>,
+    octs: Vec<Oct>,
+    /// The root as a child: `(index, count)` as in [`SplitNode`].
     root: (u32, u32),
     /// The root cell (a cube).
     cube: Aabb<f64>,
@@ -209,24 +219,45 @@ const MIRRORED: [[u8; 256]; 8] = {
     table
 };
 
-impl OctNode {
+impl<const N: usize, const H: usize> SplitNode<N, H> {
+    /// A node over `children`: (octant, child as `(index, count)`, content
+    /// box), in increasing octant, at most `N` of them.
+    fn new(children: &[(usize, (u32, u32), Aabb<f64>)]) -> SplitNode<N, H> {
+        const { assert!(N == 4 * H) };
+        let mut n = SplitNode {
+            bounds: [[[[f64::INFINITY; 4]; 3], [[f64::NEG_INFINITY; 4]; 3]]; H],
+            index: [0; N],
+            count: [0; N],
+            octant: [0; N],
+            lane: [0; 8],
+            used: children.len() as u8,
+        };
+        for (l, &(c, (index, count), b)) in children.iter().enumerate() {
+            (n.index[l], n.count[l], n.octant[l], n.lane[c]) = (index, count, c as u8, l as u8);
+            for k in 0..3 {
+                n.bounds[l / 4][0][k][l % 4] = b.min[k];
+                n.bounds[l / 4][1][k][l % 4] = b.max[k];
+            }
+        }
+        n
+    }
+
     /// Which lanes' children the ray crosses inside their content box
     /// within `(t_min, t_max)` (bit `l` for lane `l`), and their entry
     /// times.
     #[inline(always)]
-    fn hit<L: Lanes<4, f64>>(&self, r: &RayLanes<L>, t_max: L) -> (u32, [f64; 8]) {
-        let mut near = [0.0; 8];
-        let (low, low_near) = self.half_hit(0, r, t_max);
-        near[..4].copy_from_slice(&low_near.to_array());
-        if self.used <= 4 {
-            return (low, near);
+    fn hit<L: Lanes<4, f64>>(&self, r: &RayLanes<L>, t_max: L) -> (u32, [f64; N]) {
+        let mut near = [0.0; N];
+        let mut mask = 0;
+        for h in 0..H {
+            let (m, entry) = self.half_hit(h, r, t_max);
+            mask |= m << (4 * h);
+            near[4 * h..4 * h + 4].copy_from_slice(&entry.to_array());
         }
-        let (high, high_near) = self.half_hit(1, r, t_max);
-        near[4..].copy_from_slice(&high_near.to_array());
-        (low | (high << 4), near)
+        (mask, near)
     }
 
-    /// [`OctNode::hit`] on children `4 half .. 4 half + 4`: the slab test
+    /// [`SplitNode::hit`] on lanes `4 half .. 4 half + 4`: the slab test
     /// without the widened far distance (content boxes carry a margin far
     /// larger than its rounding).
     // Written out, not as closures: the AVX build needs every step inlined
@@ -245,6 +276,51 @@ impl OctNode {
         let far = x1.min(y1.min(z1.min(t_max)));
         (near.le_mask(far), near)
     }
+
+    /// One visit: the child to go to next, the other crossed children
+    /// pushed onto `stack[*sp..]` farthest first; `None` when the ray
+    /// crosses none.
+    #[inline(always)]
+    fn step<L: Lanes<4, f64>>(
+        &self,
+        r: &RayLanes<L>,
+        t_max: f64,
+        flip: usize,
+        stack: &mut [MaybeUninit<(f64, u32, u32)>; STACK_SIZE],
+        sp: &mut usize,
+    ) -> Option<(u32, u32)> {
+        let (mask, near) = self.hit(r, L::splat(t_max));
+        if mask == 0 {
+            return None;
+        }
+        if mask & (mask - 1) == 0 {
+            // One child crossed (the common case deep in the tree): no
+            // order to find.
+            let l = mask.trailing_zeros() as usize % N;
+            return Some((self.index[l], self.count[l]));
+        }
+        // The crossed children in the order the ray meets them: increasing
+        // octant in the mirrored frame. The nearest next; the others wait,
+        // farthest lowest.
+        let mut octants = 0usize;
+        // (A NaN ray crosses unused lanes too.)
+        let mut lanes = mask & ((1 << self.used) - 1);
+        while lanes != 0 {
+            octants |= 1 << self.octant[lanes.trailing_zeros() as usize % N];
+            lanes &= lanes - 1;
+        }
+        let mut mirrored = MIRRORED[flip & 7][octants & 0xff] as u32;
+        let first = self.lane[(mirrored.trailing_zeros() as usize ^ flip) & 7] as usize % N;
+        mirrored &= mirrored.wrapping_sub(1);
+        while mirrored != 0 {
+            let m = 31 - mirrored.leading_zeros() as usize;
+            mirrored ^= 1 << m;
+            let l = self.lane[(m ^ flip) & 7] as usize % N;
+            stack[*sp] = MaybeUninit::new((near[l], self.index[l], self.count[l]));
+            *sp += 1;
+        }
+        Some((self.index[first], self.count[first]))
+    }
 }
 
 impl Octree {
@@ -254,7 +330,8 @@ impl Octree {
     /// octant, on average, with 7/8 or more of its objects.
     pub fn build(boxes: &[Aabb<f64>], max_per_leaf: usize) -> Octree {
         let mut tree = Octree {
-            nodes: Vec::new(),
+            quads: Vec::new(),
+            octs: Vec::new(),
             root: (0, 0),
             cube: Aabb::EMPTY,
             items: Vec::new(),
@@ -341,35 +418,26 @@ impl Octree {
         if listed >= 7 * items.len() {
             return make_leaf(self, items);
         }
-        let me = self.nodes.len();
-        self.nodes.push(OctNode {
-            bounds: [[[[f64::INFINITY; 4]; 3], [[f64::NEG_INFINITY; 4]; 3]]; 2],
-            index: [0; 8],
-            count: [0; 8],
-            octant: [0; 8],
-            lane: [0; 8],
-            used: 0,
-        });
+        let mut filled = Vec::new();
         for (c, (cb, inside)) in children.into_iter().enumerate() {
-            if inside.is_empty() {
-                continue;
-            }
-            let ((index, count), b) = self.fill(cb, inside, boxes, max, margin, depth + 1);
-            let n = &mut self.nodes[me];
-            let l = n.used as usize;
-            n.used += 1;
-            (n.index[l], n.count[l], n.octant[l], n.lane[c]) = (index, count, c as u8, l as u8);
-            for k in 0..3 {
-                n.bounds[l / 4][0][k][l % 4] = b.min[k];
-                n.bounds[l / 4][1][k][l % 4] = b.max[k];
+            if !inside.is_empty() {
+                let (child, b) = self.fill(cb, inside, boxes, max, margin, depth + 1);
+                filled.push((c, child, b));
             }
         }
-        ((me as u32, SPLIT), content)
+        let node = if filled.len() <= 4 {
+            self.quads.push(Quad::new(&filled));
+            (self.quads.len() as u32 - 1, QUAD)
+        } else {
+            self.octs.push(Oct::new(&filled));
+            (self.octs.len() as u32 - 1, OCT)
+        };
+        (node, content)
     }
 
     /// Number of cells, leaves and split ones (for statistics).
     pub fn len(&self) -> usize {
-        if self.boxes.is_empty() { 0 } else { 1 + 8 * self.nodes.len() }
+        if self.boxes.is_empty() { 0 } else { 1 + 8 * (self.quads.len() + self.octs.len()) }
     }
 
     pub fn is_empty(&self) -> bool {
@@ -409,39 +477,21 @@ impl Octree {
         let mut sp = 0usize;
         let (mut index, mut count) = self.root;
         loop {
-            if count == SPLIT {
+            let split = match count {
                 // SAFETY: `fill` only stores indices of nodes it pushed.
-                let n = unsafe { self.nodes.get_unchecked(index as usize) };
-                let (mask, near) = n.hit(&r, L::splat(t_max));
-                if mask != 0 && mask & (mask - 1) == 0 {
-                    // One child crossed (the common case deep in the tree):
-                    // no order to find.
-                    let c = mask.trailing_zeros() as usize;
-                    (index, count) = (n.index[c], n.count[c]);
-                    continue;
-                }
-                if mask != 0 {
-                    // The crossed children in the order the ray meets them:
-                    // increasing octant in the mirrored frame. The nearest
-                    // next; the others wait, farthest lowest.
-                    let mut octants = 0usize;
-                    // (A NaN ray crosses unused lanes too.)
-                    let mut lanes = mask & ((1 << n.used) - 1);
-                    while lanes != 0 {
-                        octants |= 1 << n.octant[lanes.trailing_zeros() as usize];
-                        lanes &= lanes - 1;
-                    }
-                    let mut mirrored = MIRRORED[flip & 7][octants & 0xff] as u32;
-                    let first = n.lane[(mirrored.trailing_zeros() as usize ^ flip) & 7] as usize;
-                    mirrored &= mirrored - 1;
-                    while mirrored != 0 {
-                        let m = 31 - mirrored.leading_zeros() as usize;
-                        mirrored ^= 1 << m;
-                        let l = n.lane[(m ^ flip) & 7] as usize;
-                        stack[sp] = MaybeUninit::new((near[l], n.index[l], n.count[l]));
-                        sp += 1;
-                    }
-                    (index, count) = (n.index[first], n.count[first]);
+                QUAD => Some(
+                    unsafe { self.quads.get_unchecked(index as usize) }
+                        .step(&r, t_max, flip, &mut stack, &mut sp),
+                ),
+                OCT => Some(
+                    unsafe { self.octs.get_unchecked(index as usize) }
+                        .step(&r, t_max, flip, &mut stack, &mut sp),
+                ),
+                _ => None,
+            };
+            if let Some(next) = split {
+                if let Some(child) = next {
+                    (index, count) = child;
                     continue;
                 }
             } else {
@@ -510,6 +560,43 @@ mod tests {
         leaf: Option<u32>,
     }
 
+    impl<const N: usize, const H: usize> SplitNode<N, H> {
+        /// The used lanes: (octant, child, content box), checked against
+        /// the octant-to-lane map.
+        fn lanes(&self) -> Vec<(usize, (u32, u32), Aabb<f64>)> {
+            (0..self.used as usize)
+                .map(|l| {
+                    let c = self.octant[l] as usize;
+                    assert_eq!(self.lane[c] as usize, l);
+                    let b = &self.bounds[l / 4];
+                    let content = Aabb {
+                        min: std::array::from_fn(|k| b[0][k][l % 4]),
+                        max: std::array::from_fn(|k| b[1][k][l % 4]),
+                    };
+                    (c, (self.index[l], self.count[l]), content)
+                })
+                .collect()
+        }
+
+        /// Every child the scalar slab test finds on its content box is in
+        /// the lanes' mask, and no unused lane (for a ray that is not NaN);
+        /// the number found.
+        fn check_lanes(&self, ray: &BoxRay<f64>) -> usize {
+            let (mask, _) = self.hit(&RayLanes::<F64x2x2>::new(ray, 0.0), F64x2x2::splat(f64::INFINITY));
+            let mut found = 0;
+            for (l, (_, _, content)) in self.lanes().iter().enumerate() {
+                if content.hit(ray, 0.0, f64::INFINITY).is_some() {
+                    assert!(mask >> l & 1 == 1, "{ray:?} misses lane {l} of {self:?}");
+                    found += 1;
+                }
+            }
+            if !ray.o[0].is_nan() {
+                assert_eq!(mask >> self.used, 0, "{ray:?} crosses an unused lane");
+            }
+            found
+        }
+    }
+
     impl Octree {
         /// Every cell, parents before children.
         fn cells(&self) -> Vec<Cell> {
@@ -519,12 +606,15 @@ mod tests {
             }
             let mut todo = vec![(self.root, self.cube, 0)];
             while let Some(((index, count), cube, depth)) = todo.pop() {
-                if count != SPLIT {
-                    out.push(Cell { cube, depth, leaf: Some(count) });
-                    continue;
-                }
+                let lanes = match count {
+                    QUAD => self.quads[index as usize].lanes(),
+                    OCT => self.octs[index as usize].lanes(),
+                    _ => {
+                        out.push(Cell { cube, depth, leaf: Some(count) });
+                        continue;
+                    }
+                };
                 out.push(Cell { cube, depth, leaf: None });
-                let n = &self.nodes[index as usize];
                 let mid: [f64; 3] = std::array::from_fn(|k| 0.5 * (cube.min[k] + cube.max[k]));
                 for c in 0..8 {
                     let pick = |k: usize| {
@@ -534,14 +624,7 @@ mod tests {
                         min: std::array::from_fn(|k| pick(k).0),
                         max: std::array::from_fn(|k| pick(k).1),
                     };
-                    let used = &n.octant[..n.used as usize];
-                    let child_ref = match used.iter().position(|&o| o as usize == c) {
-                        Some(l) => {
-                            assert_eq!(n.lane[c] as usize, l);
-                            (n.index[l], n.count[l])
-                        }
-                        None => (0, 0),
-                    };
+                    let child_ref = lanes.iter().find(|l| l.0 == c).map_or((0, 0), |l| l.1);
                     todo.push((child_ref, child, depth + 1));
                 }
             }
@@ -741,28 +824,11 @@ mod tests {
         let mut stream = Stream::new(9);
         let boxes = random_boxes(&mut stream, 600);
         let tree = Octree::build(&boxes, 2);
-        assert!(tree.nodes.iter().any(|n| n.used > 4) && tree.nodes.iter().any(|n| n.used <= 4));
+        assert!(!tree.quads.is_empty() && !tree.octs.is_empty());
         let mut found = 0;
         for ray in slab_rays(&mut stream, &boxes) {
-            let nan = ray.o[0].is_nan();
-            let r = RayLanes::<F64x2x2>::new(&ray, 0.0);
-            for n in &tree.nodes {
-                let (mask, _) = n.hit(&r, F64x2x2::splat(f64::INFINITY));
-                for l in 0..8 {
-                    let b = &n.bounds[l / 4];
-                    let content = Aabb {
-                        min: std::array::from_fn(|k| b[0][k][l % 4]),
-                        max: std::array::from_fn(|k| b[1][k][l % 4]),
-                    };
-                    if l < n.used as usize && content.hit(&ray, 0.0, f64::INFINITY).is_some() {
-                        assert!(mask >> l & 1 == 1, "{ray:?} misses lane {l} of {n:?}");
-                        found += 1;
-                    }
-                    if l >= n.used as usize && !nan && l < 4.max(n.used as usize) {
-                        assert!(mask >> l & 1 == 0, "{ray:?} crosses unused lane {l}");
-                    }
-                }
-            }
+            found += tree.quads.iter().map(|n| n.check_lanes(&ray)).sum::<usize>();
+            found += tree.octs.iter().map(|n| n.check_lanes(&ray)).sum::<usize>();
         }
         assert!(found > 10_000, "{found}");
     }

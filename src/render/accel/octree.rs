@@ -6,20 +6,27 @@
 //! objects within it (its content box), and the tree every object's box.
 //! Unbounded objects are not in it (the world tests them separately).
 //!
-//! A split node stores its eight children's content boxes side by side
-//! (structure of arrays, `f64`), so one visit tests all eight with SIMD
-//! lanes ([`Lanes`], two halves of four): the children the ray does not
-//! cross inside their content box are never loaded or pushed, and the ones
-//! it crosses come with their entry times. Their order needs no sorting: in
-//! the frame where the ray is mirrored so that every direction component
-//! is non-negative, a ray only ever moves from a child to one whose index
-//! has more bits set, so the children it crosses, taken in increasing
-//! mirrored index, are in the order the ray meets them (the order of the
-//! parametric traversal of Revelles, Ureña and Lastra 2000, without its
-//! mid-plane times). The walk is iterative, nearer children first (the
-//! nearest next, the others over a stack), and skips every waiting child
-//! whose entry lies beyond the current `t_max`, so closest-hit queries stop
-//! early.
+//! A split cell stores its occupied children's content boxes side by side
+//! (structure of arrays, `f64`), so one visit tests them all with SIMD
+//! lanes ([`Lanes`]): one test of four lanes where at most four octants are
+//! occupied (a 256-byte node), two otherwise (512 bytes). The children the
+//! ray does not cross inside their content box are never loaded or pushed,
+//! and the ones it crosses come with their entry times. Their order needs
+//! no sorting: in the frame where the ray is mirrored so that every
+//! direction component is non-negative, a ray only ever moves from an
+//! octant to one whose index has more bits set, so the children it
+//! crosses, taken in increasing mirrored octant, are in the order the ray
+//! meets them (the order of the parametric traversal of Revelles, Ureña
+//! and Lastra 2000, without its mid-plane times). The walk is iterative,
+//! nearer children first (the nearest next, the others over a stack, their
+//! nodes prefetched), and skips every waiting child whose entry lies beyond
+//! the current `t_max`, so closest-hit queries stop early. The lanes are
+//! the caller's choice (SSE2 halves, or AVX where the world found it), as
+//! for the scene BVH.
+//!
+//! A leaf's entries are taken four at a time: their stamps, then one lane
+//! test of the new ones' boxes with the operations of the BVH's
+//! conservative slab test ([`Aabb::hit`]).
 //!
 //! An object listed in several leaves is handed to the caller once per ray
 //! (a [`Mailbox`] of per-object ray stamps), and only if the ray crosses its
@@ -219,6 +226,36 @@ const MIRRORED: [[u8; 256]; 8] = {
     table
 };
 
+/// The lane of a `mask` with exactly one bit set. In four lanes by a chain
+/// of branches rather than by `trailing_zeros`, as the scene BVH's walk
+/// does (`wide::only_lane`): the branches are predicted, so the loads of
+/// the child's index and then of the child's node start while the slab
+/// test that produced `mask` is still running, instead of waiting for it.
+#[inline(always)]
+fn single_lane<const N: usize>(mask: u32) -> usize {
+    if N > 4 {
+        return mask.trailing_zeros() as usize % N;
+    }
+    let mut l = 0;
+    while l + 1 < N && mask != 1 << l {
+        l += 1;
+    }
+    l
+}
+
+/// Starts loading the cache line at `p` (a hint: it never faults).
+#[inline(always)]
+fn prefetch_line(p: *const u8) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and reads nothing the program sees.
+    #[allow(unused_unsafe)]
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p as *const i8)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 impl<const N: usize, const H: usize> SplitNode<N, H> {
     /// A node over `children`: (octant, child as `(index, count)`, content
     /// box), in increasing octant, at most `N` of them.
@@ -283,6 +320,7 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
     #[inline(always)]
     fn step<L: Lanes<4, f64>>(
         &self,
+        tree: &Octree,
         r: &RayLanes<L>,
         t_max: f64,
         flip: usize,
@@ -296,7 +334,7 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
         if mask & (mask - 1) == 0 {
             // One child crossed (the common case deep in the tree): no
             // order to find.
-            let l = mask.trailing_zeros() as usize % N;
+            let l = single_lane::<N>(mask);
             return Some((self.index[l], self.count[l]));
         }
         // The crossed children in the order the ray meets them: increasing
@@ -317,6 +355,7 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
             mirrored ^= 1 << m;
             let l = self.lane[(m ^ flip) & 7] as usize % N;
             stack[*sp] = MaybeUninit::new((near[l], self.index[l], self.count[l]));
+            tree.prefetch(self.index[l], self.count[l]);
             *sp += 1;
         }
         Some((self.index[first], self.count[first]))
@@ -435,6 +474,26 @@ impl Octree {
         (node, content)
     }
 
+    /// Starts loading a waiting child into the cache (its node, or a
+    /// leaf's entries), so it is there when the child comes off the stack;
+    /// the address is chosen without a branch, which would mispredict.
+    #[inline(always)]
+    fn prefetch(&self, index: u32, count: u32) {
+        let quad = self.quads.as_ptr().wrapping_add(index as usize) as *const u8;
+        let oct = self.octs.as_ptr().wrapping_add(index as usize) as *const u8;
+        let entries = self.items.as_ptr().wrapping_add(index as usize) as *const u8;
+        let p = if count == QUAD {
+            quad
+        } else if count == OCT {
+            oct
+        } else {
+            entries
+        };
+        for line in 0..size_of::<Quad>() / 64 {
+            prefetch_line(p.wrapping_add(64 * line));
+        }
+    }
+
     /// Number of cells, leaves and split ones (for statistics).
     pub fn len(&self) -> usize {
         if self.boxes.is_empty() { 0 } else { 1 + 8 * (self.quads.len() + self.octs.len()) }
@@ -481,11 +540,11 @@ impl Octree {
                 // SAFETY: `fill` only stores indices of nodes it pushed.
                 QUAD => Some(
                     unsafe { self.quads.get_unchecked(index as usize) }
-                        .step(&r, t_max, flip, &mut stack, &mut sp),
+                        .step(self, &r, t_max, flip, &mut stack, &mut sp),
                 ),
                 OCT => Some(
                     unsafe { self.octs.get_unchecked(index as usize) }
-                        .step(&r, t_max, flip, &mut stack, &mut sp),
+                        .step(self, &r, t_max, flip, &mut stack, &mut sp),
                 ),
                 _ => None,
             };

@@ -617,7 +617,7 @@ impl World {
                 // The traversal hands out an object in several leaves once,
                 // so it attenuates once.
                 let mut mailbox = std::mem::take(&mut scratch.octree_mailbox);
-                tree.traverse::<L>(
+                tree.traverse_any::<L>(
                     &br,
                     0.0,
                     t_max,

@@ -318,7 +318,7 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
     /// pushed onto `stack[*sp..]` farthest first; `None` when the ray
     /// crosses none.
     #[inline(always)]
-    fn step<L: Lanes<4, f64>>(
+    fn step<L: Lanes<4, f64>, const ORDERED: bool>(
         &self,
         tree: &Octree,
         r: &RayLanes<L>,
@@ -336,6 +336,19 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
             // order to find.
             let l = single_lane::<N>(mask);
             return Some((self.index[l], self.count[l]));
+        }
+        if !ORDERED {
+            // Any order will do: the highest lane next, the others waiting.
+            let top = 31 - mask.leading_zeros() as usize;
+            let mut lanes = mask & ((1 << self.used) - 1) & !(1 << top);
+            while lanes != 0 {
+                let l = lanes.trailing_zeros() as usize % N;
+                lanes &= lanes - 1;
+                stack[*sp] = MaybeUninit::new((near[l], self.index[l], self.count[l]));
+                tree.prefetch(self.index[l], self.count[l]);
+                *sp += 1;
+            }
+            return Some((self.index[top % N], self.count[top % N]));
         }
         // The crossed children in the order the ray meets them: increasing
         // octant in the mirrored frame. The nearest next; the others wait,
@@ -516,6 +529,33 @@ impl Octree {
         t_min: f64,
         t_max: f64,
         mailbox: &mut Mailbox,
+        visit: impl FnMut(u32, &mut f64) -> bool,
+    ) {
+        self.search::<L, true>(ray, t_min, t_max, mailbox, visit)
+    }
+
+    /// [`Octree::traverse`] without putting crossed children in order: for
+    /// queries that want any hit or every hit (shadow rays), where the
+    /// order does not matter.
+    #[inline(always)]
+    pub fn traverse_any<L: Lanes<4, f64>>(
+        &self,
+        ray: &BoxRay<f64>,
+        t_min: f64,
+        t_max: f64,
+        mailbox: &mut Mailbox,
+        visit: impl FnMut(u32, &mut f64) -> bool,
+    ) {
+        self.search::<L, false>(ray, t_min, t_max, mailbox, visit)
+    }
+
+    #[inline(always)]
+    fn search<L: Lanes<4, f64>, const ORDERED: bool>(
+        &self,
+        ray: &BoxRay<f64>,
+        t_min: f64,
+        t_max: f64,
+        mailbox: &mut Mailbox,
         mut visit: impl FnMut(u32, &mut f64) -> bool,
     ) {
         if self.boxes.is_empty() {
@@ -540,11 +580,11 @@ impl Octree {
                 // SAFETY: `fill` only stores indices of nodes it pushed.
                 QUAD => Some(
                     unsafe { self.quads.get_unchecked(index as usize) }
-                        .step(self, &r, t_max, flip, &mut stack, &mut sp),
+                        .step::<L, ORDERED>(self, &r, t_max, flip, &mut stack, &mut sp),
                 ),
                 OCT => Some(
                     unsafe { self.octs.get_unchecked(index as usize) }
-                        .step(self, &r, t_max, flip, &mut stack, &mut sp),
+                        .step::<L, ORDERED>(self, &r, t_max, flip, &mut stack, &mut sp),
                 ),
                 _ => None,
             };
@@ -699,20 +739,49 @@ mod tests {
             t_min: f64,
             t_max: f64,
             mailbox: &mut Mailbox,
+            visit: impl FnMut(u32, &mut f64) -> bool,
+        ) {
+            self.walk_in(true, ray, t_min, t_max, mailbox, visit)
+        }
+
+        /// [`Octree::walk`] with [`Octree::traverse_any`].
+        fn walk_any(
+            &self,
+            ray: &BoxRay<f64>,
+            t_min: f64,
+            t_max: f64,
+            mailbox: &mut Mailbox,
+            visit: impl FnMut(u32, &mut f64) -> bool,
+        ) {
+            self.walk_in(false, ray, t_min, t_max, mailbox, visit)
+        }
+
+        fn walk_in(
+            &self,
+            ordered: bool,
+            ray: &BoxRay<f64>,
+            t_min: f64,
+            t_max: f64,
+            mailbox: &mut Mailbox,
             mut visit: impl FnMut(u32, &mut f64) -> bool,
         ) {
             let mut record = Vec::new();
-            self.traverse::<F64x2x2>(ray, t_min, t_max, mailbox, |i, t| {
+            let mut recorded = |i: u32, t: &mut f64| {
                 let stop = visit(i, t);
                 record.push((i, t.to_bits(), stop));
                 stop
-            });
+            };
+            if ordered {
+                self.traverse::<F64x2x2>(ray, t_min, t_max, mailbox, &mut recorded);
+            } else {
+                self.traverse_any::<F64x2x2>(ray, t_min, t_max, mailbox, &mut recorded);
+            }
             #[cfg(target_arch = "x86_64")]
             if std::is_x86_feature_detected!("avx2") {
                 let mut replay = record.iter();
                 // SAFETY: the CPU has AVX2 (checked just above).
                 unsafe {
-                    walk_avx(self, ray, t_min, t_max, mailbox, &mut |i, t| {
+                    walk_avx(self, ordered, ray, t_min, t_max, mailbox, &mut |i, t| {
                         let &(want, t_bits, stop) = replay.next().expect("AVX visits more objects");
                         assert_eq!(i, want, "AVX visits another object");
                         *t = f64::from_bits(t_bits);
@@ -728,13 +797,19 @@ mod tests {
     #[target_feature(enable = "avx2")]
     fn walk_avx(
         tree: &Octree,
+        ordered: bool,
         ray: &BoxRay<f64>,
         t_min: f64,
         t_max: f64,
         mailbox: &mut Mailbox,
         visit: &mut dyn FnMut(u32, &mut f64) -> bool,
     ) {
-        tree.traverse::<super::super::simd::F64x4>(ray, t_min, t_max, mailbox, visit);
+        use super::super::simd::F64x4;
+        if ordered {
+            tree.traverse::<F64x4>(ray, t_min, t_max, mailbox, visit);
+        } else {
+            tree.traverse_any::<F64x4>(ray, t_min, t_max, mailbox, visit);
+        }
     }
 
     #[test]
@@ -1026,7 +1101,7 @@ mod tests {
                 let ray = BoxRay::new(o, d);
                 let t_max = if stream.unit() < 0.3 { f64::INFINITY } else { stream.range(0.5, 20.0) };
                 let mut visits = Vec::new();
-                tree.walk(&ray, 0.0, t_max, &mut mailbox, |i, _| {
+                tree.walk_any(&ray, 0.0, t_max, &mut mailbox, |i, _| {
                     visits.push(i);
                     false
                 });

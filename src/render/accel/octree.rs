@@ -20,9 +20,10 @@
 //! and Lastra 2000, without its mid-plane times). The walk is iterative,
 //! nearer children first (the nearest next, the others over a stack, their
 //! nodes prefetched), and skips every waiting child whose entry lies beyond
-//! the current `t_max`, so closest-hit queries stop early. The lanes are
-//! the caller's choice (SSE2 halves, or AVX where the world found it), as
-//! for the scene BVH.
+//! the current `t_max`, so closest-hit queries stop early (shadow rays,
+//! for which any order will do, skip the ordering: [`Octree::traverse_any`]).
+//! The lanes are the caller's choice (SSE2 halves, or AVX where the world
+//! found it), as for the scene BVH.
 //!
 //! A leaf's entries are taken four at a time: their stamps, then one lane
 //! test of the new ones' boxes with the operations of the BVH's

@@ -382,9 +382,11 @@ pub fn render(
     pool.install(|| {
         let start = Instant::now();
         // The scene's octree is skipped for fewer objects than a leaf
-        // holds; --no-skip asks for it explicitly.
+        // holds, its BVH for a single bounded object; --no-skip asks for
+        // them explicitly.
         let accel = match settings.accel {
             Accel::Scene if settings.no_skip && scene.effects.octree => Accel::Octree,
+            Accel::Scene if settings.no_skip => Accel::Bvh,
             accel => accel,
         };
         let world = world::World::build_with(scene, &settings.base_dir, settings.allow_outside_paths, accel)?;

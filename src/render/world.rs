@@ -10,7 +10,8 @@
 //!   is finite go into one scene BVH (4-wide, `f64`); the others (planes,
 //!   quadrics other than ellipsoids, CSG whose result is unbounded) into a
 //!   flat list tested for every ray, behind the finite slabs of their
-//!   extent.
+//!   extent. A scene with a single bounded object has no tree (there is
+//!   nothing to choose between): that object heads the list, behind its box.
 //!
 //! Nothing here allocates per ray: the CSG and mesh-crossing buffers are a
 //! per-thread [`CsgScratch`] passed in by the caller.
@@ -80,10 +81,12 @@ pub struct World {
     /// in one AVX register (`F64x4`), with the same decisions (see
     /// [`Isa`]; no FMA in either).
     pub isa: Isa,
-    /// The objects of `unbounded`, resolved the same way, each with the
-    /// finite slabs of its extent where it has any (a cylinder's sides, a
-    /// half-space's plane), tested before the object.
-    pub unbounded_tops: Vec<(Top, Option<Node<f64>>)>,
+    /// The objects tested one by one for every ray, resolved the same way,
+    /// each with the finite slabs of its extent where it has any (a
+    /// cylinder's sides, a half-space's plane), tested before the object:
+    /// the objects of `unbounded`, after the only bounded object (behind
+    /// its box) when a scene tree over one object is skipped.
+    pub listed_tops: Vec<(Top, Option<Node<f64>>)>,
     pub accel: SceneAccel,
     /// Top-level objects with finite bounds, as indices into `objects`.
     pub bounded: Vec<u32>,
@@ -172,6 +175,42 @@ fn transform_bounds(b: &Aabb<f64>, xf: Option<&Transform>) -> Aabb<f64> {
         out.max[a] += pad;
     }
     out
+}
+
+/// [`BoxRay::new`] for a ray, with its coordinates read as `(x, y)` and
+/// `z`, the way they are stored when a ray is built (a 16-byte store of
+/// `(x, y)`, an 8-byte one of `z`), so the loads take their values straight
+/// from those stores. Left to LLVM, `(y, z)` was read by one 16-byte load
+/// at every entry of `World::intersect`, which spans both stores: it cannot
+/// be forwarded and waits for them to reach the cache (8.8% of the samples
+/// of `World::intersect` on the load and 5.4% on the next instruction, see
+/// "Lean per-ray set-up (trav3)" in docs/performance.md).
+#[inline(always)]
+fn box_ray(ray: &Ray) -> BoxRay<f64> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_div_pd, _mm_loadu_pd, _mm_set1_pd, _mm_storeu_pd};
+        let (mut o, mut inv_d) = ([0.0; 3], [0.0; 3]);
+        // SAFETY: `x` and `y` are adjacent fields of the `#[repr(C)]`
+        // `DVec3`, so 16 bytes from `&x` are readable, and 16 bytes from
+        // the start of a `[f64; 3]` writable; SSE2 is part of x86_64. The
+        // division in lanes gives the bits of the scalar one.
+        unsafe {
+            _mm_storeu_pd(o.as_mut_ptr(), _mm_loadu_pd(&ray.o.x));
+            _mm_storeu_pd(inv_d.as_mut_ptr(), _mm_div_pd(_mm_set1_pd(1.0), _mm_loadu_pd(&ray.d.x)));
+        }
+        o[2] = ray.o.z;
+        inv_d[2] = 1.0 / ray.d.z;
+        let br = BoxRay { o, inv_d, neg: inv_d.map(|x| (x < 0.0) as usize) };
+        if cfg!(debug_assertions) {
+            let want = BoxRay::new(ray.o.to_array(), ray.d.to_array());
+            let bits = |v: [f64; 3]| v.map(f64::to_bits);
+            assert!(bits(br.o) == bits(want.o) && bits(br.inv_d) == bits(want.inv_d) && br.neg == want.neg);
+        }
+        br
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    BoxRay::new(ray.o.to_array(), ray.d.to_array())
 }
 
 /// The box of everything (an unbounded extent).
@@ -375,7 +414,15 @@ impl World {
         // list plus a box test and a mailbox stamp per ray.
         // An explicit `Accel::Octree` (or --no-skip) still builds it.
         let small = accel == super::Accel::Scene && boxes.len() <= max_per_leaf;
-        let (bvh, accel) = if use_octree && small {
+        // The scene BVH's skip: a tree over a single object has nothing to
+        // choose between, and its root test (a wide node with three empty
+        // lanes) costs more than the object's box alone (about 33
+        // instructions per ray on a one-mesh scene). An explicit
+        // `Accel::Bvh` (or --no-skip) still builds it.
+        let lone = accel == super::Accel::Scene && !use_octree && boxes.len() == 1;
+        let (bvh, accel) = if lone {
+            (Bvh::default(), SceneAccel::Bvh)
+        } else if use_octree && small {
             (Bvh::default(), SceneAccel::List)
         } else if use_octree {
             (Bvh::default(), SceneAccel::Octree(super::accel::Octree::build(&boxes, max_per_leaf)))
@@ -387,9 +434,10 @@ impl World {
             (Bvh::build_with(&boxes, Leaves::SINGLE), SceneAccel::Bvh)
         };
         let bvh_tops = bvh.order.iter().map(|&i| objects[bounded[i as usize] as usize]).collect();
-        let unbounded_tops = unbounded
-            .iter()
-            .map(|&o| {
+        let lone_top = lone.then(|| (objects[bounded[0] as usize], Some(Node::from_box(&boxes[0]))));
+        let listed_tops = lone_top
+            .into_iter()
+            .chain(unbounded.iter().map(|&o| {
                 let top = objects[o as usize];
                 let e = match top {
                     Top::Leaf(l) => extents[l as usize],
@@ -399,12 +447,12 @@ impl World {
                 // it before the object's own test; one with none would not.
                 let slab = e.min.iter().chain(&e.max).any(|x| x.is_finite()).then(|| Node::from_box(&e));
                 (top, slab)
-            })
+            }))
             .collect();
         let bvh = SceneBvh::collapse(&bvh, |first, count| (first, count));
         Ok(World {
             bvh_tops,
-            unbounded_tops,
+            listed_tops,
             leaves,
             meshes,
             csgs,
@@ -473,7 +521,7 @@ impl World {
     ) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_max = t_max;
-        let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
+        let br = box_ray(ray);
         let mut visit_top = |top: Top, t_max: &mut f64| {
             if let Some(h) = self.hit_top(top, ray, t_min, *t_max, scratch) {
                 *t_max = h.t;
@@ -521,7 +569,7 @@ impl World {
         if let Some(h) = best {
             t_max = h.t;
         }
-        for (top, slab) in &self.unbounded_tops {
+        for (top, slab) in &self.listed_tops {
             if slab.as_ref().is_some_and(|b| b.hit(&br, t_min, t_max).is_none()) {
                 continue;
             }
@@ -553,7 +601,7 @@ impl World {
     /// of the result in `scratch.csg.arena`.
     pub fn csg_intervals(&self, csg: u32, ray: &Ray, scratch: &mut Scratch) -> (usize, usize) {
         let tree = &self.csgs[csg as usize];
-        let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
+        let br = box_ray(ray);
         tree.evaluate(&mut scratch.csg, |l, out: &mut Vec<Interval>, hits| {
             let leaf = &self.leaves[l as usize];
             if let Some(b) = &leaf.bounds {
@@ -590,7 +638,7 @@ impl World {
     #[inline(always)]
     fn transmission_in<L: NotGreater<4, f64>>(&self, ray: &Ray, t_max: f64, scratch: &mut Scratch) -> f64 {
         let mut s = 1.0;
-        let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
+        let br = box_ray(ray);
         match &self.accel {
             SceneAccel::Bvh => self.bvh.traverse_any::<L, _>(
                 &br,
@@ -624,7 +672,7 @@ impl World {
             }
         }
         if s > 0.0 {
-            for (top, slab) in &self.unbounded_tops {
+            for (top, slab) in &self.listed_tops {
                 if slab.as_ref().is_some_and(|b| b.hit(&br, 0.0, t_max).is_none()) {
                     continue;
                 }
@@ -811,8 +859,8 @@ mod tests {
         }
         // The column and the tilted plane stay unbounded; the column gets
         // its slabs (x in 3 +- 0.5, z in -1 +- 0.5), the plane none.
-        assert_eq!(w.unbounded_tops.len(), 2);
-        let slabs: Vec<_> = w.unbounded_tops.iter().map(|(_, s)| s.map(|n| n.aabb())).collect();
+        assert_eq!(w.listed_tops.len(), 2);
+        let slabs: Vec<_> = w.listed_tops.iter().map(|(_, s)| s.map(|n| n.aabb())).collect();
         let column = slabs[0].unwrap();
         assert!((column.min[0] - 2.5).abs() < 1e-5 && (column.max[2] + 0.5).abs() < 1e-5, "{column:?}");
         assert_eq!((column.min[1], column.max[1]), (f64::NEG_INFINITY, f64::INFINITY));
@@ -901,6 +949,57 @@ mod tests {
                 (hit.map(|h| (h.t.to_bits(), h.leaf, h.sub)), s.to_bits())
             })
             .collect()
+    }
+
+    /// A scene whose only bounded object is a mesh (a soup of small
+    /// triangles, a third of the scene's box across), with a floor plane
+    /// or without one.
+    fn one_mesh(floor: bool) -> Scene {
+        let mut scene = spheres(0);
+        scene.objects.clear();
+        let mut rng = Rng::new(23, 0, 0);
+        let mut next = || 6.0 * rng.next_f64() - 3.0;
+        let mut vertices = Vec::new();
+        let mut faces = Vec::new();
+        for i in 0..3000u32 {
+            let c = DVec3::new(next(), next(), next());
+            for _ in 0..3 {
+                vertices.push(c + 0.1 * DVec3::new(next(), next(), next()));
+            }
+            faces.push([3 * i, 3 * i + 1, 3 * i + 2]);
+        }
+        let material = SceneMaterial { kd: 0.7, ..SceneMaterial::default() };
+        scene
+            .objects
+            .push(Object::new(material, Shape::Polyhedron(crate::scene::Polyhedron { vertices, faces })));
+        if floor {
+            let plane = Shape::Plane { point: DVec3::new(0.0, -6.0, 0.0), normal: DVec3::Y };
+            scene.objects.push(Object::new(SceneMaterial::default(), plane));
+        }
+        scene
+    }
+
+    #[test]
+    fn a_lone_bounded_object_skips_the_scene_tree_with_the_same_answers() {
+        let dir = Path::new(".");
+        for floor in [false, true] {
+            let scene = one_mesh(floor);
+            let mut skipped = World::build(&scene, dir).unwrap();
+            // No tree: the mesh heads the list, behind its box.
+            assert!(matches!(skipped.accel, SceneAccel::Bvh) && skipped.bvh.is_empty());
+            assert_eq!(skipped.listed_tops.len(), 1 + floor as usize);
+            assert!(matches!(skipped.listed_tops[0], (Top::Leaf(_), Some(_))));
+            let tree = World::build_with(&scene, dir, false, Accel::Bvh).unwrap();
+            assert_eq!(tree.bvh.len(), 1);
+            let want = answers(&tree, 3000);
+            assert!(want.iter().filter(|(hit, _)| hit.is_some()).count() > 300);
+            assert!(want.iter().filter(|(_, s)| *s == 0f64.to_bits()).count() > 300);
+            assert_eq!(answers(&skipped, 3000), want);
+            skipped.isa = Isa::Baseline;
+            assert_eq!(answers(&skipped, 3000), want);
+            // And the plain list (every object, no boxes) agrees.
+            assert_eq!(answers(&World::build_with(&scene, dir, false, Accel::None).unwrap(), 3000), want);
+        }
     }
 
     #[test]

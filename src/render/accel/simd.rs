@@ -108,6 +108,7 @@ mod imp {
 #[cfg(not(target_arch = "x86_64"))]
 mod imp {
     #[derive(Clone, Copy, Debug)]
+    #[repr(transparent)]
     pub struct F4([f32; 4]);
 
     impl F4 {

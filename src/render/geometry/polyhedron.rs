@@ -195,8 +195,12 @@ impl Mesh {
     }
 
     /// Calls `f(t, slot)` for hits in `(t_min, t_max)` in no particular
-    /// order until it returns `true`.
-    #[inline]
+    /// order until it returns `true`. Inlined by force: left to LLVM,
+    /// `World::transmission` called it, and a shadow ray paid a frame and
+    /// its stack probes for the wrapper (1783 -> 1681 instructions per
+    /// shadow ray on the 1M torus; the same for `Mesh::first` costs a
+    /// closest-hit ray 9 more, so it is left to LLVM).
+    #[inline(always)]
     pub fn for_each_hit(
         &self,
         o: DVec3,

@@ -120,8 +120,19 @@ impl Tri4 {
     }
 
     /// The triangle in one lane.
+    #[inline]
     pub fn get(&self, lane: usize) -> [[f32; 3]; 3] {
-        self.v.map(|vertex| vertex.map(|c| c.to_array()[lane]))
+        assert!(lane < 4);
+        // Read in place: through `to_array` every coordinate went through
+        // a store of its whole register and a load of one lane (a shading
+        // point reads a triangle twice, for its plane and its normal).
+        let coords = (&self.v as *const [[F4; 3]; 3]).cast::<f32>();
+        // SAFETY: `F4` is 16 bytes of four `f32` lanes (`repr(transparent)`
+        // over `__m128`, or `[f32; 4]`), so `self.v` is 36 consecutive
+        // `f32`, and `4 * (3 * vertex + axis) + lane < 36`.
+        std::array::from_fn(|vertex| {
+            std::array::from_fn(|axis| unsafe { *coords.add(4 * (3 * vertex + axis) + lane) })
+        })
     }
 }
 

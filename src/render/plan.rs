@@ -280,6 +280,9 @@ pub fn plan(scene: &Scene, world: &World, settings: &mut RenderSettings) -> Rend
                 }),
             ),
         ),
+        super::world::SceneAccel::Bvh if world.bvh.is_empty() && bounded == 1 => {
+            (false, "no scene tree: its only bounded object is tested behind its box".to_string())
+        }
         super::world::SceneAccel::Bvh => (false, format!("BVH over {bounded} bounded object(s)")),
         super::world::SceneAccel::List if scene.effects.octree && settings.accel == super::Accel::Scene => (
             false,

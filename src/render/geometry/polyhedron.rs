@@ -197,9 +197,10 @@ impl Mesh {
     /// Calls `f(t, slot)` for hits in `(t_min, t_max)` in no particular
     /// order until it returns `true`. Inlined by force: left to LLVM,
     /// `World::transmission` called it, and a shadow ray paid a frame and
-    /// its stack probes for the wrapper (1783 -> 1681 instructions per
-    /// shadow ray on the 1M torus; the same for `Mesh::first` costs a
-    /// closest-hit ray 9 more, so it is left to LLVM).
+    /// its stack probes for the wrapper (shadow rays on the 1M torus 1710
+    /// -> 1691 instructions each, measured with the in-place `Tri4::get`;
+    /// the same for `Mesh::first` cost a closest-hit ray 9 more, so that
+    /// one is left to LLVM).
     #[inline(always)]
     pub fn for_each_hit(
         &self,

@@ -51,13 +51,8 @@ pub struct WideNode<const N: usize, R = f32> {
 pub struct WideRay<L> {
     o: [L; 3],
     inv_d: [L; 3],
-    /// Per axis: the byte offset in a [`WideNode`] of the near planes'
-    /// row (`bounds[side][axis]`), then of the far planes' row. Computed
-    /// once per ray, so a node test adds a ray constant to the node's
-    /// address instead of computing `side * 3 + axis` times the row size
-    /// for each of its six loads (two instructions each, on the path of
-    /// the loads' addresses).
-    rows: [usize; 6],
+    /// Per axis: index into `WideNode::bounds` of the near plane.
+    near: [usize; 3],
 }
 
 impl<L> WideRay<L> {
@@ -66,19 +61,10 @@ impl<L> WideRay<L> {
     where
         L: Lanes<N, R>,
     {
-        let row = |side: usize, axis: usize| (3 * side + axis) * size_of::<[R; N]>();
-        let near = [r.neg[0] & 1, r.neg[1] & 1, r.neg[2] & 1];
         WideRay {
             o: r.o.map(L::splat),
             inv_d: r.inv_d.map(L::splat),
-            rows: [
-                row(near[0], 0),
-                row(near[1], 1),
-                row(near[2], 2),
-                row(1 - near[0], 0),
-                row(1 - near[1], 1),
-                row(1 - near[2], 2),
-            ],
+            near: [r.neg[0] & 1, r.neg[1] & 1, r.neg[2] & 1],
         }
     }
 }
@@ -101,16 +87,11 @@ impl<const N: usize, R: Real> WideNode<N, R> {
     /// and checks it later.
     #[inline(always)]
     fn hit<L: NotGreater<N, R>>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
-        let bounds = (&self.bounds as *const [[[R; N]; 3]; 2]).cast::<u8>();
-        let slab = |k: usize| {
-            // SAFETY: `rows[k]` is the offset of row `bounds[side][axis]`
-            // with `side < 2` and `axis < 3` (`WideRay::new`), so the row
-            // lies inside `self.bounds` and is aligned as `[R; N]`.
-            let row = unsafe { &*bounds.add(r.rows[k]).cast::<[R; N]>() };
-            (L::load(row) - r.o[k % 3]) * r.inv_d[k % 3]
-        };
-        let (x0, y0, z0) = (slab(0), slab(1), slab(2));
-        let (x1, y1, z1) = (slab(3), slab(4), slab(5));
+        let b = &self.bounds;
+        let slab = |a: usize, side: usize| (L::load(&b[side][a]) - r.o[a]) * r.inv_d[a];
+        let (nx, ny, nz) = (r.near[0], r.near[1], r.near[2]);
+        let (x0, y0, z0) = (slab(0, nx), slab(1, ny), slab(2, nz));
+        let (x1, y1, z1) = (slab(0, 1 - nx), slab(1, 1 - ny), slab(2, 1 - nz));
         let near = x0.max(y0.max(z0.max(t_min)));
         let far = x1.min(y1.min(z1));
         // The scalar test's `far >= 0 ? far (1 + s) : far (1 - s)` is the

@@ -177,6 +177,42 @@ fn transform_bounds(b: &Aabb<f64>, xf: Option<&Transform>) -> Aabb<f64> {
     out
 }
 
+/// [`BoxRay::new`] for a ray, with its coordinates read as `(x, y)` and
+/// `z`, the way they are stored when a ray is built (a 16-byte store of
+/// `(x, y)`, an 8-byte one of `z`), so the loads take their values straight
+/// from those stores. Left to LLVM, `(y, z)` was read by one 16-byte load
+/// at every entry of `World::intersect`, which spans both stores: it cannot
+/// be forwarded and waits for them to reach the cache (8.8% of the samples
+/// of `World::intersect` on the load and 5.4% on the next instruction, see
+/// "Lean per-ray set-up (trav3)" in docs/performance.md).
+#[inline(always)]
+fn box_ray(ray: &Ray) -> BoxRay<f64> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_div_pd, _mm_loadu_pd, _mm_set1_pd, _mm_storeu_pd};
+        let (mut o, mut inv_d) = ([0.0; 3], [0.0; 3]);
+        // SAFETY: `x` and `y` are adjacent fields of the `#[repr(C)]`
+        // `DVec3`, so 16 bytes from `&x` are readable, and 16 bytes from
+        // the start of a `[f64; 3]` writable; SSE2 is part of x86_64. The
+        // division in lanes gives the bits of the scalar one.
+        unsafe {
+            _mm_storeu_pd(o.as_mut_ptr(), _mm_loadu_pd(&ray.o.x));
+            _mm_storeu_pd(inv_d.as_mut_ptr(), _mm_div_pd(_mm_set1_pd(1.0), _mm_loadu_pd(&ray.d.x)));
+        }
+        o[2] = ray.o.z;
+        inv_d[2] = 1.0 / ray.d.z;
+        let br = BoxRay { o, inv_d, neg: inv_d.map(|x| (x < 0.0) as usize) };
+        if cfg!(debug_assertions) {
+            let want = BoxRay::new(ray.o.to_array(), ray.d.to_array());
+            let bits = |v: [f64; 3]| v.map(f64::to_bits);
+            assert!(bits(br.o) == bits(want.o) && bits(br.inv_d) == bits(want.inv_d) && br.neg == want.neg);
+        }
+        br
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    BoxRay::new(ray.o.to_array(), ray.d.to_array())
+}
+
 /// The box of everything (an unbounded extent).
 const EVERYTHING: Aabb<f64> = Aabb { min: [f64::NEG_INFINITY; 3], max: [f64::INFINITY; 3] };
 
@@ -485,7 +521,7 @@ impl World {
     ) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_max = t_max;
-        let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
+        let br = box_ray(ray);
         let mut visit_top = |top: Top, t_max: &mut f64| {
             if let Some(h) = self.hit_top(top, ray, t_min, *t_max, scratch) {
                 *t_max = h.t;
@@ -565,7 +601,7 @@ impl World {
     /// of the result in `scratch.csg.arena`.
     pub fn csg_intervals(&self, csg: u32, ray: &Ray, scratch: &mut Scratch) -> (usize, usize) {
         let tree = &self.csgs[csg as usize];
-        let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
+        let br = box_ray(ray);
         tree.evaluate(&mut scratch.csg, |l, out: &mut Vec<Interval>, hits| {
             let leaf = &self.leaves[l as usize];
             if let Some(b) = &leaf.bounds {
@@ -606,7 +642,7 @@ impl World {
     #[inline(always)]
     fn transmission_in<L: NotGreater<4, f64>>(&self, ray: &Ray, t_max: f64, scratch: &mut Scratch) -> f64 {
         let mut s = 1.0;
-        let br = BoxRay::new(ray.o.to_array(), ray.d.to_array());
+        let br = box_ray(ray);
         match &self.accel {
             SceneAccel::Bvh => self.bvh.traverse_any::<L, _>(
                 &br,

@@ -330,7 +330,7 @@ fn run() -> Result<(), String> {
         width: if full { 160 } else { 40 },
         height: if full { 120 } else { 30 },
         threads,
-        repeats: if full { 3 } else { 1 },
+        repeats: if full { 5 } else { 1 },
         work,
         root,
         scenetool: PathBuf::from(env!("CARGO_BIN_EXE_scenetool")),

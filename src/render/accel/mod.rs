@@ -19,6 +19,7 @@ pub mod simd;
 pub mod wide;
 
 use std::fmt::Debug;
+use std::mem::MaybeUninit;
 use std::ops::{Add, Div, Mul, Sub};
 
 pub use bvh::{Aabb, BoxRay, Bvh, Node};
@@ -143,6 +144,31 @@ impl Real for f64 {
     fn to_usize(self) -> usize {
         self as usize
     }
+}
+
+/// The next child from a nearest-first walk's stack of waiting children
+/// (entry distance, node index, count): entries are popped until one that
+/// starts no later than `t_max`; `None` once the stack is empty. A child
+/// entered beyond `t_max` cannot hold a nearer hit, and `t_max` only
+/// shrinks, so it is dropped for good.
+///
+/// # Safety
+/// Every slot of `stack` below `*sp` must be initialised.
+#[inline(always)]
+unsafe fn next_waiting<R: Real>(
+    stack: &[MaybeUninit<(R, u32, u32)>],
+    sp: &mut usize,
+    t_max: R,
+) -> Option<(u32, u32)> {
+    while *sp > 0 {
+        *sp -= 1;
+        // SAFETY: below the old `*sp`, so initialised (the caller's promise).
+        let (entry, index, count) = unsafe { stack[*sp].assume_init() };
+        if entry <= t_max {
+            return Some((index, count));
+        }
+    }
+    None
 }
 
 #[cfg(test)]

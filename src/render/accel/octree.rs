@@ -631,17 +631,10 @@ impl Octree {
                 }
             }
             // The next waiting child that starts before the nearest hit.
-            loop {
-                if sp == 0 {
-                    return;
-                }
-                sp -= 1;
-                // SAFETY: slots below `sp` were written by the pushes above.
-                let (entry, i, c) = unsafe { stack[sp].assume_init() };
-                if entry <= t_max {
-                    (index, count) = (i, c);
-                    break;
-                }
+            // SAFETY: every slot below `sp` was written by a push above.
+            match unsafe { super::next_waiting(&stack, &mut sp, t_max) } {
+                Some(next) => (index, count) = next,
+                None => return,
             }
         }
     }

@@ -332,17 +332,10 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                     continue;
                 }
             }
-            loop {
-                if sp == 0 {
-                    return;
-                }
-                sp -= 1;
-                // SAFETY: every slot below `sp` was written by the push above.
-                let (entry, i, c) = unsafe { stack[sp].assume_init() };
-                if entry <= t_max {
-                    (index, count) = (i, c);
-                    break;
-                }
+            // SAFETY: every slot below `sp` was written by a push above.
+            match unsafe { super::next_waiting(&stack, &mut sp, t_max) } {
+                Some(next) => (index, count) = next,
+                None => return,
             }
         }
     }

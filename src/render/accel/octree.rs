@@ -227,36 +227,6 @@ const MIRRORED: [[u8; 256]; 8] = {
     table
 };
 
-/// The lane of a `mask` with exactly one bit set. In four lanes by a chain
-/// of branches rather than by `trailing_zeros`, as the scene BVH's walk
-/// does (`wide::only_lane`): the branches are predicted, so the loads of
-/// the child's index and then of the child's node start while the slab
-/// test that produced `mask` is still running, instead of waiting for it.
-#[inline(always)]
-fn single_lane<const N: usize>(mask: u32) -> usize {
-    if N > 4 {
-        return mask.trailing_zeros() as usize % N;
-    }
-    let mut l = 0;
-    while l + 1 < N && mask != 1 << l {
-        l += 1;
-    }
-    l
-}
-
-/// Starts loading the cache line at `p` (a hint: it never faults).
-#[inline(always)]
-fn prefetch_line(p: *const u8) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch never faults and reads nothing the program sees.
-    #[allow(unused_unsafe)]
-    unsafe {
-        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p as *const i8)
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
-}
-
 impl<const N: usize, const H: usize> SplitNode<N, H> {
     /// A node over `children`: (octant, child as `(index, count)`, content
     /// box), in increasing octant, at most `N` of them.
@@ -335,7 +305,7 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
         if mask & (mask - 1) == 0 {
             // One child crossed (the common case deep in the tree): no
             // order to find.
-            let l = single_lane::<N>(mask);
+            let l = super::only_lane::<N>(mask);
             return Some((self.index[l], self.count[l]));
         }
         if !ORDERED {
@@ -504,7 +474,7 @@ impl Octree {
             entries
         };
         for line in 0..size_of::<Quad>() / 64 {
-            prefetch_line(p.wrapping_add(64 * line));
+            super::prefetch_line(p.wrapping_add(64 * line));
         }
     }
 

@@ -24,9 +24,9 @@
 //! walked by SSE on any CPU and by AVX where the CPU has it, with the same
 //! decisions; the element type `R` (`f32` by default) is the binary tree's.
 
-use super::Real;
 use super::bvh::{Aabb, BoxRay, Bvh, STACK_SIZE};
 use super::simd::{Lanes, NotGreater};
+use super::{Real, branch_picked, only_lane, prefetch_line};
 use std::mem::MaybeUninit;
 
 /// The `count` of a child that is an interior node.
@@ -339,51 +339,6 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
             }
         }
     }
-}
-
-/// The lane of a `mask` with exactly one bit set, found by a chain of
-/// branches rather than by `trailing_zeros`. The branches are predicted, so
-/// the load of the child's index, and then of the child node, can start
-/// while the slab test that produced `mask` is still running; with
-/// `trailing_zeros` the address waits for the test, and the walk runs one
-/// node test after another with nothing to overlap (the binary tree's
-/// traversal never had this wait: its next node is `index + 1` or `offset`
-/// behind a predicted branch). Compared with the powers of two rather than
-/// testing bits: LLVM turned the last bit test into a branch-free `adc`,
-/// which brought part of the wait back (spheres-10k trace 332 -> 375 ms).
-/// Eight lanes keep `trailing_zeros`: there LLVM compiles the chain to
-/// `tzcnt` and a `cmov` anyway, which only adds instructions to the mesh
-/// walk.
-#[inline(always)]
-fn only_lane<const N: usize>(mask: u32) -> usize {
-    if !branch_picked::<N>() {
-        return mask.trailing_zeros() as usize;
-    }
-    let mut k = 0;
-    while k + 1 < N && mask != 1 << k {
-        k += 1;
-    }
-    k
-}
-
-/// Whether an `N`-wide walk picks a node's single hit child by predicted
-/// branches ([`only_lane`]), which hides the slab test's latency; that
-/// decides the form of [`WideNode::hit`] too.
-const fn branch_picked<const N: usize>() -> bool {
-    N <= 4
-}
-
-/// Starts loading the cache line at `p` (a hint: it never faults).
-#[inline(always)]
-fn prefetch_line<T>(p: *const T) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch never faults and reads nothing the program sees.
-    #[allow(unused_unsafe)]
-    unsafe {
-        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p as *const i8)
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
 }
 
 impl<const N: usize, R> WideBvh<N, R> {

@@ -151,6 +151,10 @@ pub struct RenderArgs {
     /// (hidden: for `scripts/skips.sh` and docs/performance.md).
     #[arg(long, hide = true)]
     pub no_skip: bool,
+    /// Trace shadow rays through the scene structure only, without the
+    /// lights' buffers (hidden: to measure them, docs/performance.md).
+    #[arg(long, hide = true)]
+    pub no_light_buffer: bool,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]

@@ -88,6 +88,7 @@ pub fn run(args: RenderArgs) -> Result<Outcome, Failure> {
     };
     settings.seed = args.seed;
     settings.no_skip = args.no_skip;
+    settings.light_buffers = !args.no_light_buffer;
     settings.accel = match args.accel {
         super::AccelArg::Scene => scenetool::render::Accel::Scene,
         super::AccelArg::Octree => scenetool::render::Accel::Octree,

@@ -184,7 +184,7 @@ impl Tracer<'_> {
         let mut out = m.ka * w.ambient * c;
 
         let shadow_origin = offset(s.p, n, s.eps);
-        for light in &w.lights {
+        for (index, light) in w.lights.iter().enumerate() {
             let to = light.position - s.p;
             let dist = to.length();
             if dist.is_nan() || dist <= 0.0 {
@@ -202,6 +202,9 @@ impl Tracer<'_> {
                     // The light's disk facing the point, sampled m x m (a
                     // point when --no-skip samples a light of radius 0).
                     let kept_stream = (light.radius == 0.0).then(|| scratch.rng.clone());
+                    let from_centre = (light.position - shadow_origin).length();
+                    let blockers = w.light_blockers(index, shadow_origin, from_centre, light.radius);
+                    let own = blockers.and_then(|_| w.own_blocker(hit.leaf, front, n.dot(to) - light.radius));
                     let (a, b) = super::sampling::basis(l);
                     let mut sum = 0.0;
                     for sb in 0..m {
@@ -212,7 +215,11 @@ impl Tracer<'_> {
                             let to = target - shadow_origin;
                             let len = to.length();
                             counters.shadow += 1;
-                            sum += w.transmission(&Ray::new(shadow_origin, to / len), len, scratch);
+                            let ray = Ray::new(shadow_origin, to / len);
+                            sum += match &blockers {
+                                Some(b) => w.transmission_among(b, own, &ray, len, scratch),
+                                None => w.transmission(&ray, len, scratch),
+                            };
                         }
                     }
                     if let Some(rng) = kept_stream {
@@ -221,8 +228,24 @@ impl Tracer<'_> {
                     sum / (m * m) as f64
                 }
                 _ => {
+                    // The ray ends `|shadow_origin - s.p|` from the light,
+                    // which its buffer is grown by far more than.
                     counters.shadow += 1;
-                    w.transmission(&Ray::new(shadow_origin, l), dist, scratch)
+                    let ray = Ray::new(shadow_origin, l);
+                    let listed = w.hard_shadows_listed.then(|| {
+                        let off = 2.0 * (shadow_origin - s.p).abs().max_element();
+                        w.light_blockers(index, shadow_origin, dist, off)
+                    });
+                    match listed.flatten() {
+                        Some(b) => w.transmission_among(
+                            &b,
+                            w.own_blocker(hit.leaf, front, n.dot(to)),
+                            &ray,
+                            dist,
+                            scratch,
+                        ),
+                        None => w.transmission(&ray, dist, scratch),
+                    }
                 }
             };
             if vis <= 0.0 {

@@ -82,6 +82,9 @@ pub struct RenderSettings {
     /// made it skippable, so each skip's saving and image difference can be
     /// measured (`cargo bench --bench skips`).
     pub no_skip: bool,
+    /// Shadow rays look their light's buffer up (`render
+    /// --no-light-buffer`, hidden, turns that off to measure it).
+    pub light_buffers: bool,
 }
 
 /// Area-light sampling: each light is a sphere of its radius whose
@@ -227,6 +230,7 @@ impl RenderSettings {
             gloss_samples: scene.effects.samples.gloss.unwrap_or(16),
             accel: Accel::Scene,
             no_skip: false,
+            light_buffers: true,
             depth_of_field: (scene.effects.depth_of_field && scene.effects.aperture > 0.0).then(|| {
                 DepthOfField {
                     lens_diameter: scene.effects.focal_length / scene.effects.aperture,
@@ -389,7 +393,11 @@ pub fn render(
             Accel::Scene if settings.no_skip => Accel::Bvh,
             accel => accel,
         };
-        let world = world::World::build_with(scene, &settings.base_dir, settings.allow_outside_paths, accel)?;
+        let mut world =
+            world::World::build_with(scene, &settings.base_dir, settings.allow_outside_paths, accel)?;
+        if !settings.light_buffers {
+            world.drop_light_buffers();
+        }
         let build_time = start.elapsed();
         let mut effective = settings.clone();
         let plan = plan::plan(scene, &world, &mut effective);

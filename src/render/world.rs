@@ -13,11 +13,16 @@
 //!   extent. A scene with a single bounded object has no tree (there is
 //!   nothing to choose between): that object heads the list, behind its box.
 //!
+//! - Each point light gets a [`LightBuffer`] over all top-level objects, so
+//!   a shadow ray tests only the objects listed in its direction from the
+//!   light (the scene structure takes the rays it cannot answer).
+//!
 //! Nothing here allocates per ray: the CSG and mesh-crossing buffers are a
 //! per-thread [`CsgScratch`] passed in by the caller.
 
 use super::RenderError;
 use super::accel::bvh::Leaves;
+use super::accel::light_buffer::{Blockers, LightBuffer};
 use super::accel::simd::{F64x2x2, NotGreater};
 use super::accel::wide::SceneBvh;
 use super::accel::{Aabb, BoxRay, Bvh, Node};
@@ -52,6 +57,16 @@ pub struct Leaf {
 pub enum Top {
     Leaf(u32),
     Csg(u32),
+}
+
+/// What kind of surface a primitive is, for [`World::own_blocker`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shell {
+    /// A plane, rectangle or triangle: a line crosses it once.
+    Flat,
+    /// A sphere or box: convex, so a segment leaving it outwards does not
+    /// come back.
+    Convex,
 }
 
 /// The search structure over the bounded top-level objects.
@@ -94,6 +109,23 @@ pub struct World {
     pub materials: Vec<Material>,
     pub images: Vec<ImageTexture>,
     pub lights: Vec<PointLight>,
+    /// One per light, in the order of `lights`; empty for [`Accel::None`]
+    /// (the plain reference) or when dropped by `--no-light-buffer`.
+    ///
+    /// [`Accel::None`]: super::Accel::None
+    pub light_buffers: Vec<LightBuffer>,
+    /// Whether hard shadow rays use the light buffers (soft ones do
+    /// wherever there are buffers): only over more than
+    /// [`HARD_SHADOW_LIST_MIN`] bounded objects.
+    pub hard_shadows_listed: bool,
+    /// What a light buffer's entry names: the object, and for objects whose
+    /// own test costs far more than a box test (CSG, meshes, quadrics) the
+    /// slabs of its extent, tested first.
+    pub blockers: Vec<(Top, Option<Node<f64>>)>,
+    /// Per leaf: the top-level object it is, where a shadow ray leaving its
+    /// surface cannot cross it again (see [`World::own_blocker`]); `None`
+    /// for CSG operands, meshes and quadrics.
+    pub own_objects: Vec<Option<(u32, Shell)>>,
     pub camera: Camera,
     pub viewport: crate::scene::Viewport,
     pub background: DVec3,
@@ -229,6 +261,21 @@ fn union_boxes(a: &Aabb<f64>, b: &Aabb<f64>) -> Aabb<f64> {
     let mut out = *a;
     out.grow(b);
     out
+}
+
+/// Over at most this many bounded objects, hard shadow rays walk the scene
+/// structure rather than look their light's buffer up.
+pub const HARD_SHADOW_LIST_MIN: usize = 16;
+
+/// How far from a light its buffer answers for unbounded objects (which
+/// it clips to this distance): four times the farthest corner of the
+/// bounded objects' boxes or the eye, so that the shading points of a
+/// scene's own objects are well inside it; shadow rays from farther away
+/// (a far stretch of a floor plane) go through the scene structure.
+fn light_reach(light: DVec3, boxes: &[Aabb<f64>], eye: DVec3) -> f64 {
+    let corners = boxes.iter().flat_map(|b| [b.min, b.max]).map(DVec3::from_array);
+    let far = corners.chain([eye]).map(|p| (p - light).abs().max_element()).fold(0.0, f64::max);
+    4.0 * far.max(f64::MIN_POSITIVE)
 }
 
 struct Builder<'s> {
@@ -403,6 +450,7 @@ impl World {
                 None => unbounded.push(i as u32),
             }
         }
+        let plain = accel == super::Accel::None;
         let max_per_leaf = scene.effects.octree_max_per_leaf.max(1) as usize;
         let use_octree = match accel {
             super::Accel::Scene => scene.effects.octree,
@@ -450,7 +498,63 @@ impl World {
             }))
             .collect();
         let bvh = SceneBvh::collapse(&bvh, |first, count| (first, count));
+        let top_extent = |top: &Top| match top {
+            Top::Leaf(l) => extents[*l as usize],
+            Top::Csg(c) => csg_extents[*c as usize],
+        };
+        let costly = |top: &Top| match top {
+            Top::Csg(_) => true,
+            Top::Leaf(l) => matches!(leaves[*l as usize].geom, Geom::Mesh(_) | Geom::Quadric { .. }),
+        };
+        let blockers = objects
+            .iter()
+            .map(|top| {
+                let e = top_extent(top);
+                let slab = e.min.iter().chain(&e.max).any(|x| x.is_finite()).then(|| Node::from_box(&e));
+                (*top, slab.filter(|_| costly(top)))
+            })
+            .collect();
+        let mut own_objects = vec![None; leaves.len()];
+        for (i, top) in objects.iter().enumerate() {
+            if let Top::Leaf(l) = top {
+                own_objects[*l as usize] = match leaves[*l as usize].geom {
+                    Geom::Plane { .. } | Geom::Rect { .. } | Geom::Triangle { .. } => {
+                        Some((i as u32, Shell::Flat))
+                    }
+                    Geom::Sphere { .. } | Geom::Cuboid { .. } => Some((i as u32, Shell::Convex)),
+                    _ => None,
+                };
+            }
+        }
+        let lights: Vec<PointLight> =
+            scene.lights.iter().map(|l| PointLight::from_scene(l, scene.viewport.origin)).collect();
+        // Soft shadows look a cell up once for all of a light's samples, so
+        // their buffers pay on every scene; a hard shadow ray pays the
+        // look-up alone, which costs about what a scene tree of a few
+        // objects does (see docs/performance.md, "Light buffers").
+        let soft = scene.effects.soft_shadows;
+        let hard_shadows_listed = !plain && boxes.len() > HARD_SHADOW_LIST_MIN;
+        let light_buffers = if plain || !(soft || hard_shadows_listed) {
+            Vec::new()
+        } else {
+            let extents: Vec<(u32, Aabb<f64>)> =
+                objects.iter().enumerate().map(|(i, top)| (i as u32, top_extent(top))).collect();
+            lights
+                .par_iter()
+                .map(|l| {
+                    let reach = light_reach(l.position, &boxes, camera.eye);
+                    // Grown at least by far more than any shadow ray's
+                    // origin offset, so hard shadow rays use it as they are.
+                    let rho = if soft { l.radius } else { 0.0 }.max(1e-7 * reach);
+                    LightBuffer::build(l.position, rho, reach, &extents)
+                })
+                .collect()
+        };
         Ok(World {
+            light_buffers,
+            hard_shadows_listed,
+            blockers,
+            own_objects,
             bvh_tops,
             listed_tops,
             leaves,
@@ -464,7 +568,7 @@ impl World {
             unbounded,
             materials,
             images,
-            lights: scene.lights.iter().map(|l| PointLight::from_scene(l, scene.viewport.origin)).collect(),
+            lights,
             camera,
             viewport: scene.viewport.clone(),
             background: scene.background,
@@ -472,6 +576,12 @@ impl World {
             threshold: scene.effects.adaptive_threshold,
             triangles,
         })
+    }
+
+    /// Sends every shadow ray through the scene structure (`--no-light-buffer`).
+    pub fn drop_light_buffers(&mut self) {
+        self.light_buffers.clear();
+        self.hard_shadows_listed = false;
     }
 
     /// World bounds of a top-level object (`None` when unbounded).
@@ -695,6 +805,72 @@ impl World {
                 if self.attenuate_top(*top, ray, t_max, scratch, &mut s) {
                     break;
                 }
+            }
+        }
+        s
+    }
+
+    /// What may block a shadow segment from `from`, `distance` from light
+    /// `light`'s centre, to within `radius` of that centre, by the light's
+    /// buffer; `None` when every object must be considered.
+    #[inline]
+    pub fn light_blockers(
+        &self,
+        light: usize,
+        from: DVec3,
+        distance: f64,
+        radius: f64,
+    ) -> Option<Blockers<'_>> {
+        self.light_buffers.get(light)?.blockers(from, distance, radius)
+    }
+
+    /// The object of a hit on `leaf` that cannot block shadow rays from
+    /// the hit to the points of a light: every such point is more than
+    /// `clearance` in front of the surface along `n` (the geometric normal
+    /// on the side the shadow ray leaves from), and the hit is on the
+    /// outside of a convex object (`outside`) or on a flat one. A line
+    /// crosses a flat surface once (here, at its origin), and a segment
+    /// that leaves a convex object outwards stays out: so its test can
+    /// only find the ray's own origin, which the offset is there to avoid.
+    #[inline]
+    pub fn own_blocker(&self, leaf: u32, outside: bool, clearance: f64) -> Option<u32> {
+        match self.own_objects[leaf as usize] {
+            Some((object, Shell::Flat)) if clearance > 0.0 => Some(object),
+            Some((object, Shell::Convex)) if outside && clearance > 0.0 => Some(object),
+            _ => None,
+        }
+    }
+
+    /// [`World::transmission`] of a shadow ray whose possible blockers are
+    /// `b` ([`World::light_blockers`]): those alone are tested (but `own`,
+    /// see [`World::own_blocker`]), nearest to the light first, until one
+    /// is opaque or the rest lie beyond the segment.
+    pub fn transmission_among(
+        &self,
+        b: &Blockers<'_>,
+        own: Option<u32>,
+        ray: &Ray,
+        t_max: f64,
+        scratch: &mut Scratch,
+    ) -> f64 {
+        let mut s = 1.0;
+        let mut br = None;
+        let own = own.unwrap_or(u32::MAX);
+        for e in b.entries {
+            if e.near > b.within {
+                break;
+            }
+            if e.object == own {
+                continue;
+            }
+            let (top, slab) = &self.blockers[e.object as usize];
+            if let Some(slab) = slab
+                && slab.hit(br.get_or_insert_with(|| box_ray(ray)), 0.0, t_max).is_none()
+            {
+                continue;
+            }
+            if self.attenuate_top(*top, ray, t_max, scratch, &mut s) {
+                break;
             }
         }
         s
@@ -1016,6 +1192,70 @@ mod tests {
             // And the plain list (every object, no boxes) agrees.
             assert_eq!(answers(&World::build_with(&scene, dir, false, Accel::None).unwrap(), 3000), want);
         }
+    }
+
+    /// Shadow rays through the light buffers, hard and soft, from points on
+    /// surfaces (skipping the own object where [`World::own_blocker`]
+    /// allows) and from anywhere, see what the plain list sees: 400 spheres
+    /// (a third transparent), the CSG, column and tilted plane of `SCENE`,
+    /// a light among the spheres and one outside them.
+    #[test]
+    fn light_buffers_answer_shadow_rays_as_the_plain_list_does() {
+        let mut scene = crate::syntax::parse_str(SCENE).scene.unwrap();
+        scene.objects.extend(spheres(400).objects);
+        scene.effects.soft_shadows = true;
+        scene.lights = vec![
+            Light { intensity: DVec3::ONE, position: DVec3::new(0.5, 0.5, 0.5), radius: Some(0.3) },
+            Light { intensity: DVec3::ONE, position: DVec3::new(3.0, 9.0, 9.0), radius: Some(0.6) },
+        ];
+        let dir = Path::new(".");
+        let listed = World::build(&scene, dir).unwrap();
+        let plain = World::build_with(&scene, dir, false, Accel::None).unwrap();
+        assert!(
+            listed.hard_shadows_listed && listed.light_buffers.len() == 2 && plain.light_buffers.is_empty()
+        );
+        let mut rng = Rng::new(31, 0, 0);
+        let mut scratch = Scratch::default();
+        let (mut answered, mut shaded, mut partial, mut own_skips) = (0, 0, 0, 0);
+        for _ in 0..4000 {
+            let mut next = || rng.next_f64() - 0.5;
+            let o = DVec3::new(14.0 * next(), 14.0 * next(), 14.0 * next());
+            let d = DVec3::new(next(), next(), next()).normalize();
+            let (x, y, z) = (next(), next(), next());
+            // A point on a surface, as the integrator leaves it, or `o`.
+            let hit = listed.intersect(&Ray::new(o, d), 0.0, f64::INFINITY, &mut scratch);
+            let (from, own_leaf) = match hit {
+                Some(h) => {
+                    let s = listed.surface(&Ray::new(o, d), &h);
+                    let front = s.n.dot(d) < 0.0;
+                    let n = if front { s.n } else { -s.n };
+                    (crate::render::integrator::offset(s.p, n, s.eps), Some((h.leaf, front, n, s.p)))
+                }
+                None => (o, None),
+            };
+            for (index, light) in listed.lights.iter().enumerate() {
+                let target = light.position + light.radius * DVec3::new(x, y, z).clamp_length_max(1.0);
+                let to = target - from;
+                let len = to.length();
+                let ray = Ray::new(from, to / len);
+                let want = plain.transmission(&ray, len, &mut scratch);
+                let centre = (light.position - from).length();
+                let Some(b) = listed.light_blockers(index, from, centre, light.radius) else { continue };
+                answered += 1;
+                let own = own_leaf.and_then(|(leaf, front, n, p)| {
+                    listed.own_blocker(leaf, front, n.dot(light.position - p) - light.radius)
+                });
+                own_skips += own.is_some() as usize;
+                shaded += own_leaf.is_some() as usize;
+                partial += (want > 0.0 && want < 1.0) as usize;
+                let got = listed.transmission_among(&b, own, &ray, len, &mut scratch);
+                assert!((got - want).abs() <= 1e-12, "{got} against {want} from {from} to light {index}");
+            }
+        }
+        assert!(
+            answered > 4000 && shaded > 2000 && own_skips > 1000 && partial > 100,
+            "{answered} {shaded} {own_skips} {partial}"
+        );
     }
 
     #[test]

@@ -14,6 +14,7 @@
 //!   the rounding of the ray origin to `f32`.
 
 pub mod bvh;
+pub mod light_buffer;
 pub mod octree;
 pub mod simd;
 pub mod wide;

@@ -1,0 +1,389 @@
+//! The light buffer (Haines and Greenberg 1986, "The Light Buffer: A
+//! Shadow-Testing Accelerator"): for each point light, a cube of direction
+//! cells around it, each listing the objects that may lie in its
+//! directions, nearest to the light first. A shadow ray then tests only the
+//! objects of the cell its origin is seen in from the light, instead of
+//! walking the scene structure (on the showcase a shadow ray cost 666
+//! instructions through the scene BVH, see docs/performance.md).
+//!
+//! Why it is exact (never loses a blocker):
+//! - every point of a shadow segment from `p` to the light's centre `c`
+//!   lies on the ray from `c` through `p`, so any object the segment
+//!   crosses has a point in that direction, and an object's world box
+//!   projected from `c` onto a cube face is inside the bounding rectangle
+//!   of its projected corners (when they are all in front of the face;
+//!   otherwise the object is listed on the whole face);
+//! - a segment to a point `t` of a sphere light of radius `rho` stays within
+//!   `rho` of the segment from `c`: the point `x = t + s (p - t)` is within
+//!   `(1 - s) rho` of `c + s (p - c)`, which lies in the direction of `p`. So
+//!   boxes grown by `rho` cover soft shadows too;
+//! - no point of either segment is farther from `c` than `|p - c| + rho`,
+//!   so an object whose box is farther than that is not tested, and
+//!   the lists are sorted by that distance;
+//! - objects without finite bounds (planes, cylinders) enter clipped to a
+//!   cube of half-size `reach` around the light: shadow segments that reach
+//!   farther are sent to the scene structure instead, as are the rays of
+//!   cells listing more than [`MAX_LISTED`] objects (where the scene tree
+//!   prunes better than a list).
+
+use super::Aabb;
+use glam::DVec3;
+
+/// A cell with more objects than this sends its shadow rays through the
+/// scene structure.
+pub const MAX_LISTED: usize = 12;
+
+/// Marks a crowded cell's `len`.
+const CROWDED: u32 = u32::MAX;
+
+/// Cells per face edge: finer for more objects, so that a cell lists few
+/// (an object near the light covers many cells whatever the resolution).
+fn resolution(objects: usize) -> usize {
+    ((4.0 * (objects as f64).sqrt()).ceil() as usize).clamp(32, 256)
+}
+
+/// One object of a cell's list.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Entry {
+    /// The caller's index of the object.
+    pub object: u32,
+    /// Distance from the light's centre to the object's (ungrown) box.
+    pub near: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Cell {
+    start: u32,
+    len: u32,
+}
+
+/// The objects a shadow segment may cross, nearest first; objects with
+/// `near > within` are beyond every point of the segment.
+#[derive(Clone, Copy, Debug)]
+pub struct Blockers<'b> {
+    pub entries: &'b [Entry],
+    pub within: f64,
+}
+
+/// One light's cube of cells.
+#[derive(Debug)]
+pub struct LightBuffer {
+    centre: DVec3,
+    /// The light radius the boxes were grown by.
+    rho: f64,
+    /// Unbounded objects are clipped to the cube of this half-size around
+    /// `centre`.
+    reach: f64,
+    res: usize,
+    cells: Vec<Cell>,
+    entries: Vec<Entry>,
+}
+
+/// The face and in-face coordinates (each in [-1, 1]) of a direction: the
+/// axis of its largest component `k` and its sign make the face, the next
+/// two components (in the order `k + 1`, `k + 2`) over that one the
+/// coordinates.
+#[inline(always)]
+fn face_of(d: DVec3) -> Option<(usize, f64, f64)> {
+    let a = d.abs();
+    let (k, w, p, q) = if a.x >= a.y && a.x >= a.z {
+        (0, d.x, d.y, d.z)
+    } else if a.y >= a.z {
+        (1, d.y, d.z, d.x)
+    } else {
+        (2, d.z, d.x, d.y)
+    };
+    // 0 or NaN: no direction.
+    if w.is_nan() || w == 0.0 {
+        return None;
+    }
+    let inv = 1.0 / w.abs();
+    Some((2 * k + (w < 0.0) as usize, p * inv, q * inv))
+}
+
+/// Slack on in-face coordinates for the rounding of a ray's projection
+/// against its box's.
+const PAD: f64 = 1e-9;
+
+impl LightBuffer {
+    /// Builds the buffer of a light at `centre` of radius `rho` over
+    /// `objects`: each object's caller index and world box (an unbounded
+    /// object's extent, clipped here to `reach`).
+    pub fn build(centre: DVec3, rho: f64, reach: f64, objects: &[(u32, Aabb<f64>)]) -> LightBuffer {
+        let res = resolution(objects.len());
+        let clip = Aabb {
+            min: (centre - DVec3::splat(reach)).to_array(),
+            max: (centre + DVec3::splat(reach)).to_array(),
+        };
+        let mut boxes: Vec<(Entry, Aabb<f64>)> = objects
+            .iter()
+            .map(|&(object, b)| {
+                let mut b = b;
+                for k in 0..3 {
+                    b.min[k] = b.min[k].max(clip.min[k]);
+                    b.max[k] = b.max[k].min(clip.max[k]);
+                }
+                (Entry { object, near: distance_to_box(centre, &b) }, b)
+            })
+            .filter(|(_, b)| (0..3).all(|k| b.min[k] <= b.max[k]))
+            .collect();
+        boxes.sort_by(|a, b| a.0.near.total_cmp(&b.0.near).then(a.0.object.cmp(&b.0.object)));
+        // Each object's cell rectangles: (face, columns, rows).
+        let mut rects = Vec::new();
+        let mut counts = vec![0u32; 6 * res * res];
+        for (n, (_, b)) in boxes.iter().enumerate() {
+            let grown = grow(b, rho);
+            for face in 0..6 {
+                if let Some([c0, c1, r0, r1]) = face_rect(&grown, centre, face, res) {
+                    for row in r0..=r1 {
+                        for col in c0..=c1 {
+                            counts[(face * res + row) * res + col] += 1;
+                        }
+                    }
+                    rects.push((n, face, c0, c1, r0, r1));
+                }
+            }
+        }
+        let mut cells = Vec::with_capacity(counts.len());
+        let mut start = 0u32;
+        for &n in &counts {
+            if n as usize > MAX_LISTED {
+                cells.push(Cell { start, len: CROWDED });
+            } else {
+                cells.push(Cell { start, len: 0 });
+                start += n;
+            }
+        }
+        let mut entries = vec![Entry { object: 0, near: 0.0 }; start as usize];
+        // Objects in order of distance, so every cell's list is sorted.
+        for (n, face, c0, c1, r0, r1) in rects {
+            for row in r0..=r1 {
+                for col in c0..=c1 {
+                    let cell = &mut cells[(face * res + row) * res + col];
+                    if cell.len != CROWDED {
+                        entries[(cell.start + cell.len) as usize] = boxes[n].0;
+                        cell.len += 1;
+                    }
+                }
+            }
+        }
+        LightBuffer { centre, rho, reach, res, cells, entries }
+    }
+
+    /// The objects a shadow segment from `from`, `distance` from the
+    /// light's centre, to a point within `radius` of the centre may cross; `None` when the buffer cannot say
+    /// (a crowded cell, a segment longer than the clipping, a light larger
+    /// than the boxes were grown for, or `from` at the centre): then every
+    /// object must be considered.
+    #[inline]
+    pub fn blockers(&self, from: DVec3, distance: f64, radius: f64) -> Option<Blockers<'_>> {
+        if radius > self.rho {
+            return None;
+        }
+        let d = from - self.centre;
+        let within = (distance + radius) * (1.0 + 1e-9);
+        // (A NaN distance fails too.)
+        if within.is_nan() || within >= self.reach {
+            return None;
+        }
+        let (face, u, v) = face_of(d)?;
+        let cell = self.cells[(face * self.res + self.index(v)) * self.res + self.index(u)];
+        if cell.len == CROWDED {
+            return None;
+        }
+        Some(Blockers {
+            entries: &self.entries[cell.start as usize..(cell.start + cell.len) as usize],
+            within,
+        })
+    }
+
+    /// The cell column (or row) of an in-face coordinate, clamped to the
+    /// face.
+    #[inline(always)]
+    fn index(&self, u: f64) -> usize {
+        cell_index(u, self.res)
+    }
+
+    /// Cells per face edge, cells in all, and entries over all cells (for
+    /// the render plan).
+    pub fn size(&self) -> (usize, usize, usize) {
+        (self.res, self.cells.len(), self.entries.len())
+    }
+
+    /// Cells that send their rays to the scene structure.
+    pub fn crowded(&self) -> usize {
+        self.cells.iter().filter(|c| c.len == CROWDED).count()
+    }
+}
+
+/// The column (or row) of in-face coordinate `u` on a face of `res`
+/// cells per edge, clamped to the face (a NaN to its last cell).
+#[inline(always)]
+fn cell_index(u: f64, res: usize) -> usize {
+    let x = (u + 1.0) * (res as f64 * 0.5);
+    // Written so that a NaN takes the `else` of both comparisons.
+    let last = (res - 1) as f64;
+    let x = if x < last { x } else { last };
+    let x = if x > 0.0 { x } else { 0.0 };
+    // SAFETY: `x` is in `[0, res - 1]`, so it fits a `usize`.
+    unsafe { x.to_int_unchecked::<usize>() }
+}
+
+fn distance_to_box(p: DVec3, b: &Aabb<f64>) -> f64 {
+    let lo = DVec3::from_array(b.min) - p;
+    let hi = p - DVec3::from_array(b.max);
+    lo.max(hi).max(DVec3::ZERO).length()
+}
+
+fn grow(b: &Aabb<f64>, by: f64) -> Aabb<f64> {
+    Aabb { min: b.min.map(|x| x - by), max: b.max.map(|x| x + by) }
+}
+
+/// The cells of `face` that the box may be seen in from `centre`: columns
+/// `c0..=c1`, rows `r0..=r1`; `None` when no direction of the box falls on
+/// the face.
+///
+/// A direction on the face of axis `k` has its `k` component (away from
+/// the centre) at least as large as the other two, so the box's points on
+/// the face are at least as far along `k` as the box is from the centre
+/// along those two: the box is clipped there first, which keeps a box
+/// beside the light (straddling the face's base plane) off most of the
+/// face.
+fn face_rect(b: &Aabb<f64>, centre: DVec3, face: usize, res: usize) -> Option<[usize; 4]> {
+    let (k, sign) = (face / 2, if face % 2 == 0 { 1.0 } else { -1.0 });
+    let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+    let c = centre.to_array();
+    let gap = |a: usize| (b.min[a] - c[a]).max(c[a] - b.max[a]).max(0.0);
+    let m = gap(i).max(gap(j));
+    // The box's extent along k, measured away from the centre, clipped.
+    let (w0, w1) =
+        if sign > 0.0 { (b.min[k] - c[k], b.max[k] - c[k]) } else { (c[k] - b.max[k], c[k] - b.min[k]) };
+    let w0 = w0.max(m);
+    if w0 > w1 || w1 <= 0.0 {
+        return None;
+    }
+    if w0 <= 0.0 {
+        // The box spans the face's axis through the centre.
+        return Some([0, res - 1, 0, res - 1]);
+    }
+    let (mut u0, mut u1, mut v0, mut v1) =
+        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for w in [w0, w1] {
+        for ci in [b.min[i] - c[i], b.max[i] - c[i]] {
+            let u = ci / w;
+            (u0, u1) = (u0.min(u), u1.max(u));
+        }
+        for cj in [b.min[j] - c[j], b.max[j] - c[j]] {
+            let v = cj / w;
+            (v0, v1) = (v0.min(v), v1.max(v));
+        }
+    }
+    let index = |u: f64| cell_index(u, res);
+    let clamp = |u: f64| u.clamp(-1.0, 1.0);
+    let ([u0, u1], [v0, v1]) = ([u0 - PAD, u1 + PAD].map(clamp), [v0 - PAD, v1 + PAD].map(clamp));
+    Some([index(u0), index(u1), index(v0), index(v1)])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::sampling::Rng;
+
+    fn cube(c: DVec3, h: f64) -> Aabb<f64> {
+        Aabb { min: (c - DVec3::splat(h)).to_array(), max: (c + DVec3::splat(h)).to_array() }
+    }
+
+    /// Whether the segment from `a` to `b` crosses the box (slab test).
+    fn crosses(b: &Aabb<f64>, a: DVec3, e: DVec3) -> bool {
+        let d = e - a;
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for k in 0..3 {
+            if d[k] == 0.0 {
+                if a[k] < b.min[k] || a[k] > b.max[k] {
+                    return false;
+                }
+                continue;
+            }
+            let (p, q) = ((b.min[k] - a[k]) / d[k], (b.max[k] - a[k]) / d[k]);
+            t0 = t0.max(p.min(q));
+            t1 = t1.min(p.max(q));
+        }
+        t0 <= t1
+    }
+
+    /// Every box a segment crosses is listed in its cell (or the cell
+    /// defers), for hard and soft shadows, with boxes around, beside and
+    /// containing the light.
+    #[test]
+    fn a_cell_lists_every_box_its_segments_cross() {
+        let mut rng = Rng::new(7, 0, 0);
+        let mut next = || rng.next_f32() as f64;
+        let centre = DVec3::new(0.3, 2.0, -0.5);
+        let mut objects: Vec<(u32, Aabb<f64>)> = (0..60)
+            .map(|i| {
+                let c = DVec3::new(next() * 8.0 - 4.0, next() * 8.0 - 4.0, next() * 8.0 - 4.0);
+                (i, cube(c, 0.05 + 0.6 * next()))
+            })
+            .collect();
+        objects.push((60, cube(centre, 0.1)));
+        // An unbounded slab (a floor), clipped by the buffer.
+        objects.push((
+            61,
+            Aabb {
+                min: [f64::NEG_INFINITY, -3.0, f64::NEG_INFINITY],
+                max: [f64::INFINITY, -2.9, f64::INFINITY],
+            },
+        ));
+        for rho in [0.0, 0.4] {
+            let lb = LightBuffer::build(centre, rho, 100.0, &objects);
+            let (mut listed, mut deferred) = (0, 0);
+            for _ in 0..20000 {
+                let p = DVec3::new(next() * 12.0 - 6.0, next() * 12.0 - 6.0, next() * 12.0 - 6.0);
+                let (x, y) = crate::render::sampling::concentric_disk(next(), next());
+                let t = centre + rho * DVec3::new(x, y, next() * 2.0 - 1.0).clamp_length_max(1.0);
+                let Some(b) = lb.blockers(p, (p - centre).length(), rho) else {
+                    deferred += 1;
+                    continue;
+                };
+                listed += 1;
+                assert!(b.entries.windows(2).all(|w| w[0].near <= w[1].near));
+                for (object, bx) in &objects {
+                    if crosses(bx, p, t) {
+                        let e = b.entries.iter().find(|e| e.object == *object);
+                        assert!(
+                            e.is_some_and(|e| e.near <= b.within),
+                            "object {object} missing at {p} (rho {rho})"
+                        );
+                    }
+                }
+            }
+            assert!(listed > 10 * deferred, "{listed} listed, {deferred} deferred");
+        }
+    }
+
+    #[test]
+    fn segments_beyond_the_clipping_and_larger_lights_defer() {
+        let lb = LightBuffer::build(DVec3::ZERO, 0.1, 10.0, &[(0, cube(DVec3::X, 0.2))]);
+        assert!(lb.blockers(DVec3::new(5.0, 0.0, 0.0), (DVec3::new(5.0, 0.0, 0.0)).length(), 0.0).is_some());
+        assert!(
+            lb.blockers(DVec3::new(20.0, 0.0, 0.0), (DVec3::new(20.0, 0.0, 0.0)).length(), 0.0).is_none()
+        );
+        assert!(lb.blockers(DVec3::new(5.0, 0.0, 0.0), (DVec3::new(5.0, 0.0, 0.0)).length(), 0.2).is_none());
+        assert!(lb.blockers(DVec3::ZERO, (DVec3::ZERO).length(), 0.0).is_none());
+        // The box is on the +x face only.
+        assert_eq!(
+            lb.blockers(DVec3::new(5.0, 0.0, 0.0), (DVec3::new(5.0, 0.0, 0.0)).length(), 0.0)
+                .unwrap()
+                .entries
+                .len(),
+            1
+        );
+        assert_eq!(
+            lb.blockers(DVec3::new(-5.0, 0.0, 0.0), (DVec3::new(-5.0, 0.0, 0.0)).length(), 0.0)
+                .unwrap()
+                .entries
+                .len(),
+            0
+        );
+    }
+}

@@ -232,11 +232,8 @@ impl Tracer<'_> {
                     // which its buffer is grown by far more than.
                     counters.shadow += 1;
                     let ray = Ray::new(shadow_origin, l);
-                    let listed = w.hard_shadows_listed.then(|| {
-                        let off = 2.0 * (shadow_origin - s.p).abs().max_element();
-                        w.light_blockers(index, shadow_origin, dist, off)
-                    });
-                    match listed.flatten() {
+                    let off = 2.0 * (shadow_origin - s.p).abs().max_element();
+                    match w.light_blockers(index, shadow_origin, dist, off) {
                         Some(b) => w.transmission_among(
                             &b,
                             w.own_blocker(hit.leaf, front, n.dot(to)),

@@ -293,28 +293,17 @@ pub fn plan(scene: &Scene, world: &World, settings: &mut RenderSettings) -> Rend
         super::world::SceneAccel::List => (false, format!("plain list of {bounded} object(s)")),
     };
     item("octree", runs, why);
-    let min = super::world::HARD_SHADOW_LIST_MIN;
     let (runs, why) = match world.light_buffers.first() {
         _ if world.lights.is_empty() => (false, "no lights".to_string()),
         None if settings.accel == super::Accel::None => (false, "off with a plain list".to_string()),
-        None if !settings.light_buffers => (false, "off on the command line".to_string()),
-        None => (
-            false,
-            format!("hard shadow rays walk the scene structure: {bounded} bounded object(s), at most {min}"),
-        ),
+        None => (false, "off on the command line".to_string()),
         Some(b) => {
             let (res, _, entries) = b.size();
-            let which = if world.hard_shadows_listed {
-                "every shadow ray"
-            } else {
-                "soft shadow rays (hard ones walk the scene structure: at most {min} bounded objects)"
-            };
-            let which = which.replace("{min}", &min.to_string());
+            let lights = world.light_buffers.len();
             (
                 true,
                 format!(
-                    "{} light(s), {res} x {res} cells per cube face, {entries} entries in the first; {which}",
-                    world.light_buffers.len()
+                    "{lights} light(s), {res} x {res} cells per cube face, {entries} entries in the first"
                 ),
             )
         }

@@ -114,10 +114,6 @@ pub struct World {
     ///
     /// [`Accel::None`]: super::Accel::None
     pub light_buffers: Vec<LightBuffer>,
-    /// Whether hard shadow rays use the light buffers (soft ones do
-    /// wherever there are buffers): only over more than
-    /// [`HARD_SHADOW_LIST_MIN`] bounded objects.
-    pub hard_shadows_listed: bool,
     /// What a light buffer's entry names: the object, and for objects whose
     /// own test costs far more than a box test (CSG, meshes, quadrics) the
     /// slabs of its extent, tested first.
@@ -262,10 +258,6 @@ fn union_boxes(a: &Aabb<f64>, b: &Aabb<f64>) -> Aabb<f64> {
     out.grow(b);
     out
 }
-
-/// Over at most this many bounded objects, hard shadow rays walk the scene
-/// structure rather than look their light's buffer up.
-pub const HARD_SHADOW_LIST_MIN: usize = 16;
 
 /// How far from a light its buffer answers for unbounded objects (which
 /// it clips to this distance): four times the farthest corner of the
@@ -528,13 +520,8 @@ impl World {
         }
         let lights: Vec<PointLight> =
             scene.lights.iter().map(|l| PointLight::from_scene(l, scene.viewport.origin)).collect();
-        // Soft shadows look a cell up once for all of a light's samples, so
-        // their buffers pay on every scene; a hard shadow ray pays the
-        // look-up alone, which costs about what a scene tree of a few
-        // objects does (see docs/performance.md, "Light buffers").
         let soft = scene.effects.soft_shadows;
-        let hard_shadows_listed = !plain && boxes.len() > HARD_SHADOW_LIST_MIN;
-        let light_buffers = if plain || !(soft || hard_shadows_listed) {
+        let light_buffers = if plain {
             Vec::new()
         } else {
             let extents: Vec<(u32, Aabb<f64>)> =
@@ -552,7 +539,6 @@ impl World {
         };
         Ok(World {
             light_buffers,
-            hard_shadows_listed,
             blockers,
             own_objects,
             bvh_tops,
@@ -581,7 +567,6 @@ impl World {
     /// Sends every shadow ray through the scene structure (`--no-light-buffer`).
     pub fn drop_light_buffers(&mut self) {
         self.light_buffers.clear();
-        self.hard_shadows_listed = false;
     }
 
     /// World bounds of a top-level object (`None` when unbounded).
@@ -1211,9 +1196,7 @@ mod tests {
         let dir = Path::new(".");
         let listed = World::build(&scene, dir).unwrap();
         let plain = World::build_with(&scene, dir, false, Accel::None).unwrap();
-        assert!(
-            listed.hard_shadows_listed && listed.light_buffers.len() == 2 && plain.light_buffers.is_empty()
-        );
+        assert!(listed.light_buffers.len() == 2 && plain.light_buffers.is_empty());
         let mut rng = Rng::new(31, 0, 0);
         let mut scratch = Scratch::default();
         let (mut answered, mut shaded, mut partial, mut own_skips) = (0, 0, 0, 0);

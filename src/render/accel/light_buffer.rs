@@ -75,6 +75,9 @@ pub struct LightBuffer {
     /// `centre`.
     reach: f64,
     res: usize,
+    /// `res / 2` and `res - 1`, for the cell of an in-face coordinate.
+    half_res: f64,
+    last: f64,
     cells: Vec<Cell>,
     entries: Vec<Entry>,
 }
@@ -167,7 +170,16 @@ impl LightBuffer {
                 }
             }
         }
-        LightBuffer { centre, rho, reach, res, cells, entries }
+        LightBuffer {
+            centre,
+            rho,
+            reach,
+            res,
+            half_res: res as f64 * 0.5,
+            last: (res - 1) as f64,
+            cells,
+            entries,
+        }
     }
 
     /// The objects a shadow segment from `from`, `distance` from the
@@ -175,7 +187,7 @@ impl LightBuffer {
     /// (a crowded cell, a segment longer than the clipping, a light larger
     /// than the boxes were grown for, or `from` at the centre): then every
     /// object must be considered.
-    #[inline]
+    #[inline(always)]
     pub fn blockers(&self, from: DVec3, distance: f64, radius: f64) -> Option<Blockers<'_>> {
         if radius > self.rho {
             return None;
@@ -201,7 +213,7 @@ impl LightBuffer {
     /// face.
     #[inline(always)]
     fn index(&self, u: f64) -> usize {
-        cell_index(u, self.res)
+        cell_index(u, self.half_res, self.last)
     }
 
     /// Cells per face edge, cells in all, and entries over all cells (for
@@ -216,17 +228,17 @@ impl LightBuffer {
     }
 }
 
-/// The column (or row) of in-face coordinate `u` on a face of `res`
-/// cells per edge, clamped to the face (a NaN to its last cell).
+/// The column (or row) of in-face coordinate `u` on a face of `2 half_res`
+/// cells per edge (`last` the last one's index), clamped to the face (a
+/// NaN to its last cell).
 #[inline(always)]
-fn cell_index(u: f64, res: usize) -> usize {
-    let x = (u + 1.0) * (res as f64 * 0.5);
+fn cell_index(u: f64, half_res: f64, last: f64) -> usize {
+    let x = (u + 1.0) * half_res;
     // Written so that a NaN takes the `else` of both comparisons.
-    let last = (res - 1) as f64;
     let x = if x < last { x } else { last };
     let x = if x > 0.0 { x } else { 0.0 };
-    // SAFETY: `x` is in `[0, res - 1]`, so it fits a `usize`.
-    unsafe { x.to_int_unchecked::<usize>() }
+    // SAFETY: `x` is in `[0, last]` and `last` < 256, so it fits an `i32`.
+    unsafe { x.to_int_unchecked::<i32>() as usize }
 }
 
 fn distance_to_box(p: DVec3, b: &Aabb<f64>) -> f64 {
@@ -278,7 +290,7 @@ fn face_rect(b: &Aabb<f64>, centre: DVec3, face: usize, res: usize) -> Option<[u
             (v0, v1) = (v0.min(v), v1.max(v));
         }
     }
-    let index = |u: f64| cell_index(u, res);
+    let index = |u: f64| cell_index(u, res as f64 * 0.5, (res - 1) as f64);
     let clamp = |u: f64| u.clamp(-1.0, 1.0);
     let ([u0, u1], [v0, v1]) = ([u0 - PAD, u1 + PAD].map(clamp), [v0 - PAD, v1 + PAD].map(clamp));
     Some([index(u0), index(u1), index(v0), index(v1)])

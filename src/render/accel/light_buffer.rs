@@ -39,7 +39,7 @@ const CROWDED: u32 = u32::MAX;
 /// Cells per face edge: finer for more objects, so that a cell lists few
 /// (an object near the light covers many cells whatever the resolution).
 fn resolution(objects: usize) -> usize {
-    ((4.0 * (objects as f64).sqrt()).ceil() as usize).clamp(32, 256)
+    ((4.0 * (objects as f64).sqrt()).ceil() as usize).clamp(128, 256)
 }
 
 /// One object of a cell's list.

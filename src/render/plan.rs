@@ -293,19 +293,20 @@ pub fn plan(scene: &Scene, world: &World, settings: &mut RenderSettings) -> Rend
         super::world::SceneAccel::List => (false, format!("plain list of {bounded} object(s)")),
     };
     item("octree", runs, why);
-    let (runs, why) = match world.light_buffers.first() {
+    let built = world.light_buffers.iter().filter(|b| b.is_built()).count();
+    let (runs, why) = match world.light_buffers.iter().find(|b| b.is_built()) {
         _ if world.lights.is_empty() => (false, "no lights".to_string()),
         None if settings.accel == super::Accel::None => (false, "off with a plain list".to_string()),
-        None => (false, "off on the command line".to_string()),
+        None if !settings.light_buffers => (false, "off on the command line".to_string()),
+        None if !super::world::light_buffers_fit(world.lights.len()) => {
+            (false, format!("not built: {} lights leave too few cells for each", world.lights.len()))
+        }
+        None => (false, "not built: objects around the lights would crowd every cell".to_string()),
         Some(b) => {
             let (res, _, entries) = b.size();
-            let lights = world.light_buffers.len();
-            (
-                true,
-                format!(
-                    "{lights} light(s), {res} x {res} cells per cube face, {entries} entries in the first"
-                ),
-            )
+            let lights = world.lights.len();
+            let what = format!("{res} x {res} cells per cube face, {entries} entries in the first");
+            (true, format!("{built} of {lights} light(s), {what}"))
         }
     };
     item("light buffers", runs, why);

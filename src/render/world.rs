@@ -259,6 +259,17 @@ fn union_boxes(a: &Aabb<f64>, b: &Aabb<f64>) -> Aabb<f64> {
     out
 }
 
+/// Cells over all lights' buffers (4 MiB of offsets): many lights get
+/// coarser buffers, or none.
+const LIGHT_BUFFER_CELLS: usize = 1 << 20;
+
+/// Whether `lights` buffers fit [`LIGHT_BUFFER_CELLS`] at the coarsest
+/// resolution a buffer is built at (for the render plan).
+pub fn light_buffers_fit(lights: usize) -> bool {
+    let res = super::accel::light_buffer::MIN_RES;
+    lights * 6 * res * res <= LIGHT_BUFFER_CELLS
+}
+
 /// How far from a light its buffer answers for unbounded objects (which
 /// it clips to this distance): four times the farthest corner of the
 /// bounded objects' boxes or the eye, so that the shading points of a
@@ -533,7 +544,7 @@ impl World {
                     // Grown at least by far more than any shadow ray's
                     // origin offset, so hard shadow rays use it as they are.
                     let rho = if soft { l.radius } else { 0.0 }.max(1e-7 * reach);
-                    LightBuffer::build(l.position, rho, reach, &extents)
+                    LightBuffer::build(l.position, rho, reach, &extents, LIGHT_BUFFER_CELLS / lights.len())
                 })
                 .collect()
         };
@@ -842,7 +853,7 @@ impl World {
         let mut br = None;
         let own = own.unwrap_or(u32::MAX);
         for e in b.entries {
-            if e.near > b.within {
+            if e.near as f64 > b.within {
                 break;
             }
             if e.object == own {

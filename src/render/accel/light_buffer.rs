@@ -33,28 +33,42 @@ use glam::DVec3;
 /// scene structure.
 pub const MAX_LISTED: usize = 12;
 
-/// Marks a crowded cell's `len`.
-const CROWDED: u32 = u32::MAX;
+/// Marks a crowded cell's offset.
+const CROWDED: u32 = 1 << 31;
 
 /// Cells per face edge: finer for more objects, so that a cell lists few
-/// (an object near the light covers many cells whatever the resolution).
-fn resolution(objects: usize) -> usize {
-    ((4.0 * (objects as f64).sqrt()).ceil() as usize).clamp(128, 256)
+/// (an object near the light covers many cells whatever the resolution),
+/// and no more than `max_cells` over the six faces.
+fn resolution(objects: usize, max_cells: usize) -> usize {
+    let wanted = ((4.0 * (objects as f64).sqrt()).ceil() as usize).clamp(32, 256);
+    wanted.min(((max_cells / 6) as f64).sqrt() as usize)
 }
 
-/// One object of a cell's list.
+/// Fewer cells per face edge than this: no buffer (the light's shadow rays
+/// walk the scene structure).
+pub const MIN_RES: usize = 8;
+
+/// The most cell listings a build may make, per cell: past that (objects
+/// around or next to the light, covering most of its cells) the build
+/// gives up rather than spend its time on cells that would be crowded.
+const LISTINGS_PER_CELL: usize = 32;
+
+/// One object of a cell's list (8 bytes: the cells a shadow ray reads are
+/// scattered over the buffer, so its size is cache misses).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Entry {
     /// The caller's index of the object.
     pub object: u32,
-    /// Distance from the light's centre to the object's (ungrown) box.
-    pub near: f64,
+    /// Distance from the light's centre to the object's (ungrown) box,
+    /// rounded down.
+    pub near: f32,
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Cell {
-    start: u32,
-    len: u32,
+/// `x` (a distance, `>= 0`) rounded to an `f32` no greater than it.
+fn f32_down(x: f64) -> f32 {
+    let f = x as f32;
+    // Rounded up, so `f > 0`: the next `f32` below has the bits below.
+    if f as f64 > x { f32::from_bits(f.to_bits() - 1) } else { f }
 }
 
 /// The objects a shadow segment may cross, nearest first; objects with
@@ -78,7 +92,10 @@ pub struct LightBuffer {
     /// `res / 2` and `res - 1`, for the cell of an in-face coordinate.
     half_res: f64,
     last: f64,
-    cells: Vec<Cell>,
+    /// Cell `c` lists `entries[offsets[c]..offsets[c + 1]]` (each without
+    /// the [`CROWDED`] bit, which marks a cell that lists nothing and
+    /// sends its rays to the scene structure).
+    offsets: Vec<u32>,
     entries: Vec<Entry>,
 }
 
@@ -111,9 +128,32 @@ const PAD: f64 = 1e-9;
 impl LightBuffer {
     /// Builds the buffer of a light at `centre` of radius `rho` over
     /// `objects`: each object's caller index and world box (an unbounded
-    /// object's extent, clipped here to `reach`).
-    pub fn build(centre: DVec3, rho: f64, reach: f64, objects: &[(u32, Aabb<f64>)]) -> LightBuffer {
-        let res = resolution(objects.len());
+    /// object's extent, clipped here to `reach`), with at most `max_cells`
+    /// cells. An empty buffer (no cells: every look-up says "every
+    /// object") when that allows fewer than [`MIN_RES`] cells per face
+    /// edge or the objects would be listed more than [`LISTINGS_PER_CELL`]
+    /// times per cell.
+    pub fn build(
+        centre: DVec3,
+        rho: f64,
+        reach: f64,
+        objects: &[(u32, Aabb<f64>)],
+        max_cells: usize,
+    ) -> LightBuffer {
+        let res = resolution(objects.len(), max_cells);
+        let empty = LightBuffer {
+            centre,
+            rho,
+            reach,
+            res: 0,
+            half_res: 0.0,
+            last: 0.0,
+            offsets: Vec::new(),
+            entries: Vec::new(),
+        };
+        if res < MIN_RES {
+            return empty;
+        }
         let clip = Aabb {
             min: (centre - DVec3::splat(reach)).to_array(),
             max: (centre + DVec3::splat(reach)).to_array(),
@@ -126,46 +166,56 @@ impl LightBuffer {
                     b.min[k] = b.min[k].max(clip.min[k]);
                     b.max[k] = b.max[k].min(clip.max[k]);
                 }
-                (Entry { object, near: distance_to_box(centre, &b) }, b)
+                (Entry { object, near: f32_down(distance_to_box(centre, &b)) }, b)
             })
             .filter(|(_, b)| (0..3).all(|k| b.min[k] <= b.max[k]))
             .collect();
         boxes.sort_by(|a, b| a.0.near.total_cmp(&b.0.near).then(a.0.object.cmp(&b.0.object)));
         // Each object's cell rectangles: (face, columns, rows).
         let mut rects = Vec::new();
-        let mut counts = vec![0u32; 6 * res * res];
+        let mut listings = 0;
         for (n, (_, b)) in boxes.iter().enumerate() {
             let grown = grow(b, rho);
             for face in 0..6 {
                 if let Some([c0, c1, r0, r1]) = face_rect(&grown, centre, face, res) {
-                    for row in r0..=r1 {
-                        for col in c0..=c1 {
-                            counts[(face * res + row) * res + col] += 1;
-                        }
-                    }
+                    listings += (c1 - c0 + 1) * (r1 - r0 + 1);
                     rects.push((n, face, c0, c1, r0, r1));
                 }
             }
-        }
-        let mut cells = Vec::with_capacity(counts.len());
-        let mut start = 0u32;
-        for &n in &counts {
-            if n as usize > MAX_LISTED {
-                cells.push(Cell { start, len: CROWDED });
-            } else {
-                cells.push(Cell { start, len: 0 });
-                start += n;
+            if listings > LISTINGS_PER_CELL * 6 * res * res {
+                return empty;
             }
         }
+        let mut counts = vec![0u32; 6 * res * res];
+        for &(_, face, c0, c1, r0, r1) in &rects {
+            for row in r0..=r1 {
+                for col in c0..=c1 {
+                    counts[(face * res + row) * res + col] += 1;
+                }
+            }
+        }
+        let mut offsets = Vec::with_capacity(counts.len() + 1);
+        let mut start = 0u32;
+        for n in counts.iter_mut() {
+            if *n as usize > MAX_LISTED {
+                offsets.push(start | CROWDED);
+                *n = CROWDED;
+            } else {
+                offsets.push(start);
+                // From here on, where the cell's next entry goes.
+                (start, *n) = (start + *n, start);
+            }
+        }
+        offsets.push(start);
         let mut entries = vec![Entry { object: 0, near: 0.0 }; start as usize];
         // Objects in order of distance, so every cell's list is sorted.
         for (n, face, c0, c1, r0, r1) in rects {
             for row in r0..=r1 {
                 for col in c0..=c1 {
-                    let cell = &mut cells[(face * res + row) * res + col];
-                    if cell.len != CROWDED {
-                        entries[(cell.start + cell.len) as usize] = boxes[n].0;
-                        cell.len += 1;
+                    let next = &mut counts[(face * res + row) * res + col];
+                    if *next != CROWDED {
+                        entries[*next as usize] = boxes[n].0;
+                        *next += 1;
                     }
                 }
             }
@@ -177,7 +227,7 @@ impl LightBuffer {
             res,
             half_res: res as f64 * 0.5,
             last: (res - 1) as f64,
-            cells,
+            offsets,
             entries,
         }
     }
@@ -189,7 +239,7 @@ impl LightBuffer {
     /// object must be considered.
     #[inline(always)]
     pub fn blockers(&self, from: DVec3, distance: f64, radius: f64) -> Option<Blockers<'_>> {
-        if radius > self.rho {
+        if radius > self.rho || self.res == 0 {
             return None;
         }
         let d = from - self.centre;
@@ -199,14 +249,13 @@ impl LightBuffer {
             return None;
         }
         let (face, u, v) = face_of(d)?;
-        let cell = self.cells[(face * self.res + self.index(v)) * self.res + self.index(u)];
-        if cell.len == CROWDED {
+        let cell = (face * self.res + self.index(v)) * self.res + self.index(u);
+        let (start, end) = (*self.offsets.get(cell)?, *self.offsets.get(cell + 1)?);
+        if start & CROWDED != 0 {
             return None;
         }
-        Some(Blockers {
-            entries: &self.entries[cell.start as usize..(cell.start + cell.len) as usize],
-            within,
-        })
+        let entries = self.entries.get(start as usize..(end & !CROWDED) as usize)?;
+        Some(Blockers { entries, within })
     }
 
     /// The cell column (or row) of an in-face coordinate, clamped to the
@@ -219,12 +268,17 @@ impl LightBuffer {
     /// Cells per face edge, cells in all, and entries over all cells (for
     /// the render plan).
     pub fn size(&self) -> (usize, usize, usize) {
-        (self.res, self.cells.len(), self.entries.len())
+        (self.res, self.offsets.len().saturating_sub(1), self.entries.len())
+    }
+
+    /// Whether the buffer answers at all (see [`LightBuffer::build`]).
+    pub fn is_built(&self) -> bool {
+        self.res > 0
     }
 
     /// Cells that send their rays to the scene structure.
     pub fn crowded(&self) -> usize {
-        self.cells.iter().filter(|c| c.len == CROWDED).count()
+        self.offsets.iter().filter(|&&o| o & CROWDED != 0).count()
     }
 }
 
@@ -347,7 +401,7 @@ mod tests {
             },
         ));
         for rho in [0.0, 0.4] {
-            let lb = LightBuffer::build(centre, rho, 100.0, &objects);
+            let lb = LightBuffer::build(centre, rho, 100.0, &objects, 1 << 22);
             let (mut listed, mut deferred) = (0, 0);
             for _ in 0..20000 {
                 let p = DVec3::new(next() * 12.0 - 6.0, next() * 12.0 - 6.0, next() * 12.0 - 6.0);
@@ -363,7 +417,7 @@ mod tests {
                     if crosses(bx, p, t) {
                         let e = b.entries.iter().find(|e| e.object == *object);
                         assert!(
-                            e.is_some_and(|e| e.near <= b.within),
+                            e.is_some_and(|e| e.near as f64 <= b.within),
                             "object {object} missing at {p} (rho {rho})"
                         );
                     }
@@ -373,9 +427,25 @@ mod tests {
         }
     }
 
+    /// Boxes around the light cover every cell: past the listing budget
+    /// the build gives up, and so it does with too few cells allowed;
+    /// either way every look-up defers.
+    #[test]
+    fn a_build_past_its_budgets_is_empty_and_defers() {
+        let nested: Vec<(u32, Aabb<f64>)> =
+            (0..200).map(|i| (i, cube(DVec3::ZERO, 1.0 + i as f64))).collect();
+        let p = DVec3::new(500.0, 1.0, 2.0);
+        let around = LightBuffer::build(DVec3::ZERO, 0.0, 1e4, &nested, 1 << 22);
+        assert!(!around.is_built() && around.blockers(p, p.length(), 0.0).is_none());
+        let few = LightBuffer::build(DVec3::ZERO, 0.0, 1e4, &nested[..1], 6 * 7 * 7);
+        assert!(!few.is_built() && few.blockers(p, p.length(), 0.0).is_none());
+        let enough = LightBuffer::build(DVec3::ZERO, 0.0, 1e4, &nested[..1], 6 * 8 * 8);
+        assert!(enough.is_built() && enough.size().0 == 8);
+    }
+
     #[test]
     fn segments_beyond_the_clipping_and_larger_lights_defer() {
-        let lb = LightBuffer::build(DVec3::ZERO, 0.1, 10.0, &[(0, cube(DVec3::X, 0.2))]);
+        let lb = LightBuffer::build(DVec3::ZERO, 0.1, 10.0, &[(0, cube(DVec3::X, 0.2))], 1 << 22);
         assert!(lb.blockers(DVec3::new(5.0, 0.0, 0.0), (DVec3::new(5.0, 0.0, 0.0)).length(), 0.0).is_some());
         assert!(
             lb.blockers(DVec3::new(20.0, 0.0, 0.0), (DVec3::new(20.0, 0.0, 0.0)).length(), 0.0).is_none()

@@ -20,11 +20,19 @@
 //!   to the light; the rate counts both kinds of ray, as rtbench does.
 //!
 //! Run: `cargo bench --bench render` (one group: `cargo bench --bench render -- primary`).
+//!
+//! `<bench binary> --cpu-time FRAMES` runs no criterion group: it traces
+//! FRAMES frames of `primary`, then of `prim_shadow`, on the calling thread
+//! (the same rays and tiles in the same order, one `Scratch`, no rayon) and
+//! times each frame by the thread's own CPU time
+//! (`/proc/thread-self/schedstat`), so other processes' time slices on a
+//! shared machine do not count; it prints the best frame and the median in
+//! Mrays/s. Run two builds' binaries alternately and compare those figures.
 //! The figures and the commands are recorded in `docs/performance.md`.
 
 #[path = "common/spheres.rs"]
 mod spheres;
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group};
 use glam::DVec3;
 use rayon::prelude::*;
 use scenetool::render::geometry::Mesh;
@@ -114,35 +122,41 @@ fn pool(threads: usize) -> rayon::ThreadPool {
 /// threads one at a time; `pixel` runs for every pixel of a tile.
 const TILE: u32 = 16;
 
-fn by_tiles(pixel: impl Fn(u32, u32, &mut Scratch) -> u64 + Sync) -> u64 {
+fn by_tiles<const SEQUENTIAL: bool>(pixel: impl Fn(u32, u32, &mut Scratch) -> u64 + Sync) -> u64 {
     let across = W.div_ceil(TILE);
-    (0..across * H.div_ceil(TILE))
+    let tile_sum = |tile: u32, scratch: &mut Scratch| {
+        let (x0, y0) = ((tile % across) * TILE, (tile / across) * TILE);
+        let mut sum = 0;
+        for y in y0..(y0 + TILE).min(H) {
+            for x in x0..(x0 + TILE).min(W) {
+                sum += pixel(x, y, scratch);
+            }
+        }
+        sum
+    };
+    let tiles = 0..across * H.div_ceil(TILE);
+    if SEQUENTIAL {
+        let mut scratch = Scratch::default();
+        return tiles.map(|tile| tile_sum(tile, &mut scratch)).sum();
+    }
+    tiles
         .into_par_iter()
         .with_max_len(1)
-        .map_init(Scratch::default, |scratch, tile| {
-            let (x0, y0) = ((tile % across) * TILE, (tile / across) * TILE);
-            let mut sum = 0;
-            for y in y0..(y0 + TILE).min(H) {
-                for x in x0..(x0 + TILE).min(W) {
-                    sum += pixel(x, y, scratch);
-                }
-            }
-            sum
-        })
+        .map_init(Scratch::default, |scratch, tile| tile_sum(tile, scratch))
         .sum()
 }
 
 /// One frame of rtbench's primary rays; returns the hit count (checksum).
-fn primary_frame(world: &World) -> u64 {
-    by_tiles(|x, y, scratch| {
+fn primary_frame<const SEQUENTIAL: bool>(world: &World) -> u64 {
+    by_tiles::<SEQUENTIAL>(|x, y, scratch| {
         world.intersect(&rtbench_ray(x, y), 0.0, f64::INFINITY, scratch).is_some() as u64
     })
 }
 
 /// One frame of rtbench's `prim+shadow` mode; returns the number of rays
 /// traced (primary + shadow), which is what the rate counts.
-fn prim_shadow_frame(world: &World) -> u64 {
-    by_tiles(|x, y, scratch| {
+fn prim_shadow_frame<const SEQUENTIAL: bool>(world: &World) -> u64 {
+    by_tiles::<SEQUENTIAL>(|x, y, scratch| {
         let ray = rtbench_ray(x, y);
         let Some(hit) = world.intersect(&ray, 0.0, f64::INFINITY, scratch) else { return 1 };
         let s = world.surface(&ray, &hit);
@@ -189,14 +203,14 @@ fn benches(c: &mut Criterion) {
     // The checksum rtbench prints as "hits" per frame: the same rays on the
     // same triangles hit the same number of times (up to silhouette pixels
     // where rtbench's f32 camera rays and ours in f64 differ).
-    eprintln!("primary rays per frame: {}, hits: {}", W * H, primary_frame(&world));
+    eprintln!("primary rays per frame: {}, hits: {}", W * H, primary_frame::<false>(&world));
     let mut g = c.benchmark_group("primary");
     g.sample_size(20).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(6));
     g.throughput(Throughput::Elements((W * H) as u64));
     for threads in [1, 2] {
         let p = pool(threads);
         g.bench_function(format!("torus_1m_{threads}_threads"), |b| {
-            b.iter(|| p.install(|| primary_frame(&world)))
+            b.iter(|| p.install(|| primary_frame::<false>(&world)))
         });
     }
     g.finish();
@@ -204,18 +218,58 @@ fn benches(c: &mut Criterion) {
     // The throughput is counted per frame from the rays traced (the shadow
     // rays depend on what the primary rays hit); the count is the same on
     // every run, so it is measured once.
-    let rays = prim_shadow_frame(&world);
+    let rays = prim_shadow_frame::<false>(&world);
     let mut g = c.benchmark_group("prim_shadow");
     g.sample_size(20).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(6));
     g.throughput(Throughput::Elements(rays));
     for threads in [1, 2] {
         let p = pool(threads);
         g.bench_function(format!("torus_1m_{threads}_threads"), |b| {
-            b.iter(|| p.install(|| prim_shadow_frame(&world)))
+            b.iter(|| p.install(|| prim_shadow_frame::<false>(&world)))
         });
     }
     g.finish();
 }
 
+/// The thread's CPU time so far (Linux: the first field of
+/// `/proc/thread-self/schedstat`, in nanoseconds).
+fn thread_cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").expect("/proc/thread-self/schedstat");
+    let ns: u64 = stat.split_whitespace().next().and_then(|f| f.parse().ok()).expect("a CPU time in ns");
+    ns as f64 * 1e-9
+}
+
+/// The `--cpu-time FRAMES` driver (see the top of the file).
+fn cpu_time(frames: usize) {
+    let world = World::build(&torus_scene(torus(1000, 500)), std::path::Path::new(".")).unwrap();
+    let report = |name: &str, frame: &dyn Fn() -> u64| {
+        let mut rates: Vec<f64> = (0..frames)
+            .map(|_| {
+                let start = thread_cpu_seconds();
+                let rays = frame();
+                rays as f64 / (thread_cpu_seconds() - start) / 1e6
+            })
+            .collect();
+        rates.sort_by(f64::total_cmp);
+        let (best, median) = (rates[frames - 1], rates[frames / 2]);
+        println!("{name:<12} best {best:.3} median {median:.3} Mrays/s (CPU time, {frames} frames)");
+    };
+    report("primary", &|| {
+        primary_frame::<true>(&world);
+        (W * H) as u64
+    });
+    report("prim_shadow", &|| prim_shadow_frame::<true>(&world));
+}
+
 criterion_group!(render_benches, benches);
-criterion_main!(render_benches);
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--cpu-time") {
+        let frames = args.get(i + 1).and_then(|f| f.parse().ok()).filter(|&f: &usize| f > 0);
+        cpu_time(frames.expect("--cpu-time FRAMES: a positive frame count"));
+        return;
+    }
+    render_benches();
+    Criterion::default().configure_from_args().final_summary();
+}

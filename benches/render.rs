@@ -25,8 +25,8 @@
 //! FRAMES frames of `primary`, then of `prim_shadow`, on the calling thread
 //! (the same rays and tiles in the same order, one `Scratch`, no rayon) and
 //! times each frame by the thread's own CPU time
-//! (`/proc/thread-self/schedstat`), so other processes' time slices on a
-//! shared machine do not count; it prints the best frame and the median in
+//! (`CLOCK_THREAD_CPUTIME_ID`, on Linux), so other processes' time slices on
+//! a shared machine do not count; it prints the best frame and the median in
 //! Mrays/s. Run two builds' binaries alternately and compare those figures.
 //! The figures and the commands are recorded in `docs/performance.md`.
 
@@ -231,12 +231,34 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-/// The thread's CPU time so far (Linux: the first field of
-/// `/proc/thread-self/schedstat`, in nanoseconds).
+/// The calling thread's CPU time so far, in seconds
+/// (`clock_gettime(CLOCK_THREAD_CPUTIME_ID)`, declared here: the C library
+/// is linked anyway; `/proc/thread-self/schedstat` is only updated at the
+/// scheduler's ticks, 4 ms here, a tenth of a frame).
+#[cfg(target_os = "linux")]
 fn thread_cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").expect("/proc/thread-self/schedstat");
-    let ns: u64 = stat.split_whitespace().next().and_then(|f| f.parse().ok()).expect("a CPU time in ns");
-    ns as f64 * 1e-9
+    #[repr(C)]
+    struct Timespec {
+        tv_sec: i64,
+        tv_nsec: i64,
+    }
+    unsafe extern "C" {
+        fn clock_gettime(clock: i32, tp: *mut Timespec) -> i32;
+    }
+    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+    let mut t = Timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `t` is a valid `struct timespec` (64-bit Linux layout).
+    let status = unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    assert_eq!(status, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
+/// Elsewhere the wall clock since the first call (other processes' time
+/// slices count).
+#[cfg(not(target_os = "linux"))]
+fn thread_cpu_seconds() -> f64 {
+    static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    START.get_or_init(std::time::Instant::now).elapsed().as_secs_f64()
 }
 
 /// The `--cpu-time FRAMES` driver (see the top of the file).

@@ -29,6 +29,16 @@ use super::simd::{Lanes, NotGreater};
 use super::{Real, branch_picked, only_lane, prefetch_line};
 use std::mem::MaybeUninit;
 
+/// An empty asm block (a comment in the assembly) that keeps one side of
+/// a branch distinct from the other, so LLVM keeps the branch instead of
+/// computing both sides and selecting.
+macro_rules! branch_marker {
+    ($text:expr) => {
+        // SAFETY: an asm block of a comment alone does nothing.
+        unsafe { std::arch::asm!(concat!("/* ", $text, " */"), options(nomem, nostack, preserves_flags)) }
+    };
+}
+
 /// The `count` of a child that is an interior node.
 const INTERIOR: u32 = u32::MAX;
 
@@ -122,6 +132,40 @@ impl<const N: usize, R: Real> WideNode<N, R> {
             return (exact, near);
         }
         (short, short_near)
+    }
+}
+
+/// The lowest lane of a non-zero `mask` of eight lanes, by a tree of
+/// predicted branches, for the reason of `only_lane`: the load of the next
+/// node starts on the predicted lane while the slab test that produced
+/// `mask` is still running, where `tzcnt` would make it wait for the test
+/// (the ray runs one node test after another with nothing to overlap).
+/// Each leaf of the tree holds a distinct (empty) asm block, so LLVM can
+/// neither fold the tree into `tzcnt` and `cmov` (as it does with
+/// `only_lane`'s chain of comparisons for eight lanes) nor into a table
+/// lookup.
+#[inline(always)]
+fn predicted_lane8(mask: u32) -> usize {
+    macro_rules! lane {
+        ($k:literal) => {{
+            branch_marker!(concat!("lane ", $k));
+            $k
+        }};
+    }
+    if mask & 0x0f != 0 {
+        if mask & 0x03 != 0 {
+            if mask & 0x01 != 0 { lane!(0) } else { lane!(1) }
+        } else if mask & 0x04 != 0 {
+            lane!(2)
+        } else {
+            lane!(3)
+        }
+    } else if mask & 0x30 != 0 {
+        if mask & 0x10 != 0 { lane!(4) } else { lane!(5) }
+    } else if mask & 0x40 != 0 {
+        lane!(6)
+    } else {
+        lane!(7)
     }
 }
 
@@ -274,14 +318,17 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                     // Nothing hit: take a waiting child below.
                 } else if rest == 0 {
                     // One child hit (the common case deep in the tree).
-                    let k = only_lane::<N>(mask);
+                    let k = if N == 8 { predicted_lane8(mask) } else { only_lane::<N>(mask) };
                     (index, count) = (node.index[k], node.count[k]);
                     continue;
                 } else if !ORDERED {
                     // The highest lane next, the others waiting in lane order
                     // (the order of pushing them all and popping the top).
+                    // Eight lanes (a mesh: one object, so the order of its
+                    // hits changes nothing) take the lowest one instead,
+                    // picked by predicted branches as a single child is.
                     let near = near.to_array();
-                    let top = 31 - mask.leading_zeros() as usize;
+                    let top = if N == 8 { predicted_lane8(mask) } else { 31 - mask.leading_zeros() as usize };
                     let mut lanes = mask ^ (1 << top);
                     while lanes != 0 {
                         let k = lanes.trailing_zeros() as usize;
@@ -296,9 +343,20 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                     // Two children hit: nearer first (on a tie the later
                     // lane, as the general sort below has it).
                     let near = near.to_array();
-                    let a = mask.trailing_zeros() as usize;
-                    let b = rest.trailing_zeros() as usize;
-                    let (first, second) = if near[b] <= near[a] { (b, a) } else { (a, b) };
+                    let (a, b) = if N == 8 {
+                        (predicted_lane8(mask), predicted_lane8(rest))
+                    } else {
+                        (mask.trailing_zeros() as usize, rest.trailing_zeros() as usize)
+                    };
+                    // A branch, as the lanes are (not a `cmov`: a distinct
+                    // asm block on each side).
+                    let (first, second) = if near[b] <= near[a] {
+                        branch_marker!("b first");
+                        (b, a)
+                    } else {
+                        branch_marker!("a first");
+                        (a, b)
+                    };
                     stack[sp] = MaybeUninit::new((near[second], node.index[second], node.count[second]));
                     self.prefetch(node.index[second], node.count[second]);
                     sp += 1;

@@ -81,8 +81,8 @@ impl<L> WideRay<L> {
 
 impl<const N: usize, R: Real> WideNode<N, R> {
     /// The slab test of [`super::Node::hit`] on `N` boxes at once, with
-    /// the same decisions: a mask of the children hit and their entry
-    /// distances.
+    /// the same decisions (`ORDERED`; otherwise a superset, see below): a
+    /// mask of the children hit and their entry distances.
     ///
     /// The traversal waits for this result at every node, so its latency
     /// is what a ray's time is made of. The scalar test's order of
@@ -95,14 +95,23 @@ impl<const N: usize, R: Real> WideNode<N, R> {
     /// is only compared with it, in a branch that almost never goes the
     /// other way, so the processor goes on with the short result at once
     /// and checks it later.
+    ///
+    /// Without `ORDERED` (any-hit and every-hit walks, whose answer is the
+    /// set of hits, not the order of the visits) the check is the same for
+    /// every ray, and the mask may be a superset of the exact one: the
+    /// short entry with the widened far distance. The short entry is the
+    /// largest of a subset of the exact one's terms (a NaN drops one more
+    /// term in it than in the exact chain), so it is never larger, and
+    /// every child the exact test hits is hit; a child it adds holds no hit
+    /// in range, since the exact test is conservative.
     #[inline(always)]
-    fn hit<L: NotGreater<N, R>>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
+    fn hit<L: NotGreater<N, R>, const ORDERED: bool>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
         let b = &self.bounds;
         let slab = |a: usize, side: usize| (L::load(&b[side][a]) - r.o[a]) * r.inv_d[a];
         let (nx, ny, nz) = (r.near[0], r.near[1], r.near[2]);
         let (x0, y0, z0) = (slab(0, nx), slab(1, ny), slab(2, nz));
         let (x1, y1, z1) = (slab(0, 1 - nx), slab(1, 1 - ny), slab(2, 1 - nz));
-        let near = x0.max(y0.max(z0.max(t_min)));
+        let exact_near = || x0.max(y0.max(z0.max(t_min)));
         let far = x1.min(y1.min(z1));
         // The scalar test's `far >= 0 ? far (1 + s) : far (1 - s)` is the
         // larger of the two products (equal at 0 and infinity, NaN for a
@@ -110,19 +119,31 @@ impl<const N: usize, R: Real> WideNode<N, R> {
         // `min` gives `t_max` for a NaN `far`, is
         // `!(near > far) && near <= t_max`.
         let widened = (far * L::splat(R::ONE + R::SLAB_SLACK)).max(far * L::splat(R::ONE - R::SLAB_SLACK));
-        let exact = near.not_gt_mask(widened) & near.le_mask(t_max);
         if branch_picked::<N>() {
             // The walk starts loading the next node behind predicted
             // branches while this test runs, so its latency is hidden and
             // the short chain only adds work (the f64 scene tree: 10,000
             // spheres 326 -> 336 ms with it).
-            return (exact, near);
+            let near = exact_near();
+            return (near.not_gt_mask(widened) & near.le_mask(t_max), near);
         }
         // Without NaNs `max` is associative (up to the sign of a zero,
         // which no comparison sees), and the widening only moves `far` by
         // a few units in the last place.
         let short_near = x0.max(y0).max(z0.max(t_min));
-        let short = short_near.not_gt_mask(far) & short_near.le_mask(t_max);
+        let in_range = short_near.le_mask(t_max);
+        let short = short_near.not_gt_mask(far) & in_range;
+        if !ORDERED {
+            // The superset below: only the widening can add a child.
+            let widened_mask = short_near.not_gt_mask(widened) & in_range;
+            if widened_mask & !short != 0 {
+                cold();
+                return (widened_mask, short_near);
+            }
+            return (short, short_near);
+        }
+        let near = exact_near();
+        let exact = near.not_gt_mask(widened) & near.le_mask(t_max);
         // With equal entries, a child the short test hits the exact one
         // hits too (`far <= widened`); the check is written as that
         // inclusion, not as an equality, which the compiler would use to
@@ -310,7 +331,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                 // SAFETY: `collapse_into` writes only indices of nodes it
                 // pushed, and the root exists (checked above).
                 let node = unsafe { self.nodes.get_unchecked(index as usize) };
-                let (mask, near) = node.hit(&r, t_min_lanes, L::splat(t_max));
+                let (mask, near) = node.hit::<L, ORDERED>(&r, t_min_lanes, L::splat(t_max));
                 // `mask` without its lowest lane: zero when at most one
                 // child is hit, a power of two when exactly two are.
                 let rest = mask & mask.wrapping_sub(1);

@@ -174,13 +174,20 @@ pub fn intersect4(r: &WoopRay4, tri: &Tri4, t_min: F4, t_max: F4) -> (u32, F4, u
     let w = bx * ay - by * ax;
     let zero = F4::splat(0.0);
     let on_edge = u.eq(zero).or(v.eq(zero)).or(w.eq(zero));
-    let negative = u.lt(zero).or(v.lt(zero)).or(w.lt(zero));
-    let positive = u.gt(zero).or(v.gt(zero)).or(w.gt(zero));
+    // The scalar test's `(u < 0 || v < 0 || w < 0) && (u > 0 || v > 0 ||
+    // w > 0)`, from the sign bits: signs that differ are the sign bit of
+    // `(u | v | w) & !(u & v & w)`. The same answer for every lane that
+    // counts: a lane off every edge and without NaN has `x < 0` exactly
+    // where the sign bit of `x` is set and `x > 0` where it is clear; a lane
+    // on an edge is rejected below anyway (the scalar test decides it), and
+    // a NaN makes `t` NaN, which fails the range test. Only sign bits are
+    // read from the result (`bits`).
+    let mixed_signs = u.and(v).and(w).andnot(u.or(v).or(w));
     let det = u + v + w;
     let tt = u * (sz * a[2]) + v * (sz * b[2]) + w * (sz * c[2]);
     let t = tt * (F4::splat(1.0) / det);
     let in_range = t.gt(t_min).and(t.lt(t_max));
-    let rejected = negative.and(positive).or(det.eq(zero)).or(on_edge);
+    let rejected = mixed_signs.or(det.eq(zero)).or(on_edge);
     (rejected.andnot(in_range).bits(), t, on_edge.bits())
 }
 

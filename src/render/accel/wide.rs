@@ -29,6 +29,16 @@ use super::simd::{Lanes, NotGreater};
 use super::{Real, branch_picked, only_lane, prefetch_line};
 use std::mem::MaybeUninit;
 
+/// An empty asm block (a comment in the assembly) that keeps one side of
+/// a branch distinct from the other, so LLVM keeps the branch instead of
+/// computing both sides and selecting.
+macro_rules! branch_marker {
+    ($text:expr) => {
+        // SAFETY: an asm block of a comment alone does nothing.
+        unsafe { std::arch::asm!(concat!("/* ", $text, " */"), options(nomem, nostack, preserves_flags)) }
+    };
+}
+
 /// The `count` of a child that is an interior node.
 const INTERIOR: u32 = u32::MAX;
 
@@ -71,8 +81,8 @@ impl<L> WideRay<L> {
 
 impl<const N: usize, R: Real> WideNode<N, R> {
     /// The slab test of [`super::Node::hit`] on `N` boxes at once, with
-    /// the same decisions: a mask of the children hit and their entry
-    /// distances.
+    /// the same decisions (`ORDERED`; otherwise a superset, see below): a
+    /// mask of the children hit and their entry distances.
     ///
     /// The traversal waits for this result at every node, so its latency
     /// is what a ray's time is made of. The scalar test's order of
@@ -85,14 +95,23 @@ impl<const N: usize, R: Real> WideNode<N, R> {
     /// is only compared with it, in a branch that almost never goes the
     /// other way, so the processor goes on with the short result at once
     /// and checks it later.
+    ///
+    /// Without `ORDERED` (any-hit and every-hit walks, whose answer is the
+    /// set of hits, not the order of the visits) the check is the same for
+    /// every ray, and the mask may be a superset of the exact one: the
+    /// short entry with the widened far distance. The short entry is the
+    /// largest of a subset of the exact one's terms (a NaN drops one more
+    /// term in it than in the exact chain), so it is never larger, and
+    /// every child the exact test hits is hit; a child it adds holds no hit
+    /// in range, since the exact test is conservative.
     #[inline(always)]
-    fn hit<L: NotGreater<N, R>>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
+    fn hit<L: NotGreater<N, R>, const ORDERED: bool>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
         let b = &self.bounds;
         let slab = |a: usize, side: usize| (L::load(&b[side][a]) - r.o[a]) * r.inv_d[a];
         let (nx, ny, nz) = (r.near[0], r.near[1], r.near[2]);
         let (x0, y0, z0) = (slab(0, nx), slab(1, ny), slab(2, nz));
         let (x1, y1, z1) = (slab(0, 1 - nx), slab(1, 1 - ny), slab(2, 1 - nz));
-        let near = x0.max(y0.max(z0.max(t_min)));
+        let exact_near = || x0.max(y0.max(z0.max(t_min)));
         let far = x1.min(y1.min(z1));
         // The scalar test's `far >= 0 ? far (1 + s) : far (1 - s)` is the
         // larger of the two products (equal at 0 and infinity, NaN for a
@@ -100,19 +119,31 @@ impl<const N: usize, R: Real> WideNode<N, R> {
         // `min` gives `t_max` for a NaN `far`, is
         // `!(near > far) && near <= t_max`.
         let widened = (far * L::splat(R::ONE + R::SLAB_SLACK)).max(far * L::splat(R::ONE - R::SLAB_SLACK));
-        let exact = near.not_gt_mask(widened) & near.le_mask(t_max);
         if branch_picked::<N>() {
             // The walk starts loading the next node behind predicted
             // branches while this test runs, so its latency is hidden and
             // the short chain only adds work (the f64 scene tree: 10,000
             // spheres 326 -> 336 ms with it).
-            return (exact, near);
+            let near = exact_near();
+            return (near.not_gt_mask(widened) & near.le_mask(t_max), near);
         }
         // Without NaNs `max` is associative (up to the sign of a zero,
         // which no comparison sees), and the widening only moves `far` by
         // a few units in the last place.
         let short_near = x0.max(y0).max(z0.max(t_min));
-        let short = short_near.not_gt_mask(far) & short_near.le_mask(t_max);
+        let in_range = short_near.le_mask(t_max);
+        let short = short_near.not_gt_mask(far) & in_range;
+        if !ORDERED {
+            // The superset below: only the widening can add a child.
+            let widened_mask = short_near.not_gt_mask(widened) & in_range;
+            if widened_mask & !short != 0 {
+                cold();
+                return (widened_mask, short_near);
+            }
+            return (short, short_near);
+        }
+        let near = exact_near();
+        let exact = near.not_gt_mask(widened) & near.le_mask(t_max);
         // With equal entries, a child the short test hits the exact one
         // hits too (`far <= widened`); the check is written as that
         // inclusion, not as an equality, which the compiler would use to
@@ -122,6 +153,40 @@ impl<const N: usize, R: Real> WideNode<N, R> {
             return (exact, near);
         }
         (short, short_near)
+    }
+}
+
+/// The lowest lane of a non-zero `mask` of eight lanes, by a tree of
+/// predicted branches, for the reason of `only_lane`: the load of the next
+/// node starts on the predicted lane while the slab test that produced
+/// `mask` is still running, where `tzcnt` would make it wait for the test
+/// (the ray runs one node test after another with nothing to overlap).
+/// Each leaf of the tree holds a distinct (empty) asm block, so LLVM can
+/// neither fold the tree into `tzcnt` and `cmov` (as it does with
+/// `only_lane`'s chain of comparisons for eight lanes) nor into a table
+/// lookup.
+#[inline(always)]
+fn predicted_lane8(mask: u32) -> usize {
+    macro_rules! lane {
+        ($k:literal) => {{
+            branch_marker!(concat!("lane ", $k));
+            $k
+        }};
+    }
+    if mask & 0x0f != 0 {
+        if mask & 0x03 != 0 {
+            if mask & 0x01 != 0 { lane!(0) } else { lane!(1) }
+        } else if mask & 0x04 != 0 {
+            lane!(2)
+        } else {
+            lane!(3)
+        }
+    } else if mask & 0x30 != 0 {
+        if mask & 0x10 != 0 { lane!(4) } else { lane!(5) }
+    } else if mask & 0x40 != 0 {
+        lane!(6)
+    } else {
+        lane!(7)
     }
 }
 
@@ -266,7 +331,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                 // SAFETY: `collapse_into` writes only indices of nodes it
                 // pushed, and the root exists (checked above).
                 let node = unsafe { self.nodes.get_unchecked(index as usize) };
-                let (mask, near) = node.hit(&r, t_min_lanes, L::splat(t_max));
+                let (mask, near) = node.hit::<L, ORDERED>(&r, t_min_lanes, L::splat(t_max));
                 // `mask` without its lowest lane: zero when at most one
                 // child is hit, a power of two when exactly two are.
                 let rest = mask & mask.wrapping_sub(1);
@@ -274,14 +339,17 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                     // Nothing hit: take a waiting child below.
                 } else if rest == 0 {
                     // One child hit (the common case deep in the tree).
-                    let k = only_lane::<N>(mask);
+                    let k = if N == 8 { predicted_lane8(mask) } else { only_lane::<N>(mask) };
                     (index, count) = (node.index[k], node.count[k]);
                     continue;
                 } else if !ORDERED {
                     // The highest lane next, the others waiting in lane order
                     // (the order of pushing them all and popping the top).
+                    // Eight lanes (a mesh: one object, so the order of its
+                    // hits changes nothing) take the lowest one instead,
+                    // picked by predicted branches as a single child is.
                     let near = near.to_array();
-                    let top = 31 - mask.leading_zeros() as usize;
+                    let top = if N == 8 { predicted_lane8(mask) } else { 31 - mask.leading_zeros() as usize };
                     let mut lanes = mask ^ (1 << top);
                     while lanes != 0 {
                         let k = lanes.trailing_zeros() as usize;
@@ -296,9 +364,20 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                     // Two children hit: nearer first (on a tie the later
                     // lane, as the general sort below has it).
                     let near = near.to_array();
-                    let a = mask.trailing_zeros() as usize;
-                    let b = rest.trailing_zeros() as usize;
-                    let (first, second) = if near[b] <= near[a] { (b, a) } else { (a, b) };
+                    let (a, b) = if N == 8 {
+                        (predicted_lane8(mask), predicted_lane8(rest))
+                    } else {
+                        (mask.trailing_zeros() as usize, rest.trailing_zeros() as usize)
+                    };
+                    // A branch, as the lanes are (not a `cmov`: a distinct
+                    // asm block on each side).
+                    let (first, second) = if near[b] <= near[a] {
+                        branch_marker!("b first");
+                        (b, a)
+                    } else {
+                        branch_marker!("a first");
+                        (a, b)
+                    };
                     stack[sp] = MaybeUninit::new((near[second], node.index[second], node.count[second]));
                     self.prefetch(node.index[second], node.count[second]);
                     sp += 1;

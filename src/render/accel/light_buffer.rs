@@ -31,7 +31,7 @@ use glam::DVec3;
 
 /// A cell with more objects than this sends its shadow rays through the
 /// scene structure.
-pub const MAX_LISTED: usize = 12;
+pub const MAX_LISTED: usize = 24;
 
 /// Marks a crowded cell's offset.
 const CROWDED: u32 = 1 << 31;

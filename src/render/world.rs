@@ -1194,62 +1194,79 @@ mod tests {
     /// surfaces (skipping the own object where [`World::own_blocker`]
     /// allows) and from anywhere, see what the plain list sees: 400 spheres
     /// (a third transparent), the CSG, column and tilted plane of `SCENE`,
-    /// a light among the spheres and one outside them.
+    /// a light among the spheres and one outside them. The rays are the
+    /// integrator's: to a point of the light's disk from the offset origin
+    /// (soft), or along the direction from the hit to the light's centre
+    /// from the offset origin (hard).
     #[test]
     fn light_buffers_answer_shadow_rays_as_the_plain_list_does() {
-        let mut scene = crate::syntax::parse_str(SCENE).scene.unwrap();
-        scene.objects.extend(spheres(400).objects);
-        scene.effects.soft_shadows = true;
-        scene.lights = vec![
-            Light { intensity: DVec3::ONE, position: DVec3::new(0.5, 0.5, 0.5), radius: Some(0.3) },
-            Light { intensity: DVec3::ONE, position: DVec3::new(3.0, 9.0, 9.0), radius: Some(0.6) },
-        ];
-        let dir = Path::new(".");
-        let listed = World::build(&scene, dir).unwrap();
-        let plain = World::build_with(&scene, dir, false, Accel::None).unwrap();
-        assert!(listed.light_buffers.len() == 2 && plain.light_buffers.is_empty());
-        let mut rng = Rng::new(31, 0, 0);
-        let mut scratch = Scratch::default();
-        let (mut answered, mut shaded, mut partial, mut own_skips) = (0, 0, 0, 0);
-        for _ in 0..4000 {
-            let mut next = || rng.next_f64() - 0.5;
-            let o = DVec3::new(14.0 * next(), 14.0 * next(), 14.0 * next());
-            let d = DVec3::new(next(), next(), next()).normalize();
-            let (x, y, z) = (next(), next(), next());
-            // A point on a surface, as the integrator leaves it, or `o`.
-            let hit = listed.intersect(&Ray::new(o, d), 0.0, f64::INFINITY, &mut scratch);
-            let (from, own_leaf) = match hit {
-                Some(h) => {
-                    let s = listed.surface(&Ray::new(o, d), &h);
-                    let front = s.n.dot(d) < 0.0;
-                    let n = if front { s.n } else { -s.n };
-                    (crate::render::integrator::offset(s.p, n, s.eps), Some((h.leaf, front, n, s.p)))
+        for soft in [true, false] {
+            let mut scene = crate::syntax::parse_str(SCENE).scene.unwrap();
+            scene.objects.extend(spheres(400).objects);
+            scene.effects.soft_shadows = soft;
+            scene.lights = vec![
+                Light { intensity: DVec3::ONE, position: DVec3::new(0.5, 0.5, 0.5), radius: Some(0.3) },
+                Light { intensity: DVec3::ONE, position: DVec3::new(3.0, 9.0, 9.0), radius: Some(0.6) },
+            ];
+            let dir = Path::new(".");
+            let listed = World::build(&scene, dir).unwrap();
+            let plain = World::build_with(&scene, dir, false, Accel::None).unwrap();
+            assert!(listed.light_buffers.len() == 2 && plain.light_buffers.is_empty());
+            let mut rng = Rng::new(31, 0, 0);
+            let mut scratch = Scratch::default();
+            let (mut answered, mut shaded, mut partial, mut own_skips) = (0, 0, 0, 0);
+            for _ in 0..4000 {
+                let mut next = || rng.next_f64() - 0.5;
+                let o = DVec3::new(14.0 * next(), 14.0 * next(), 14.0 * next());
+                let d = DVec3::new(next(), next(), next()).normalize();
+                let (x, y, z) = (next(), next(), next());
+                // A point on a surface, as the integrator leaves it, or `o`.
+                let hit = listed.intersect(&Ray::new(o, d), 0.0, f64::INFINITY, &mut scratch);
+                let (p, from, own_leaf) = match hit {
+                    Some(h) => {
+                        let s = listed.surface(&Ray::new(o, d), &h);
+                        let front = s.n.dot(d) < 0.0;
+                        let n = if front { s.n } else { -s.n };
+                        (s.p, crate::render::integrator::offset(s.p, n, s.eps), Some((h.leaf, front, n)))
+                    }
+                    None => (o, o, None),
+                };
+                for (index, light) in listed.lights.iter().enumerate() {
+                    let (ray, len, b, radius) = if soft {
+                        let target =
+                            light.position + light.radius * DVec3::new(x, y, z).clamp_length_max(1.0);
+                        let to = target - from;
+                        let len = to.length();
+                        let centre = (light.position - from).length();
+                        let b = listed.light_blockers(index, from, centre, light.radius);
+                        (Ray::new(from, to / len), len, b, light.radius)
+                    } else {
+                        let to = light.position - p;
+                        let dist = to.length();
+                        let off = 2.0 * (from - p).abs().max_element();
+                        (Ray::new(from, to / dist), dist, listed.light_blockers(index, from, dist, off), 0.0)
+                    };
+                    let want = plain.transmission(&ray, len, &mut scratch);
+                    let Some(b) = b else { continue };
+                    answered += 1;
+                    let own = own_leaf.and_then(|(leaf, front, n)| {
+                        listed.own_blocker(leaf, front, n.dot(light.position - p) - radius)
+                    });
+                    own_skips += own.is_some() as usize;
+                    shaded += own_leaf.is_some() as usize;
+                    partial += (want > 0.0 && want < 1.0) as usize;
+                    let got = listed.transmission_among(&b, own, &ray, len, &mut scratch);
+                    assert!(
+                        (got - want).abs() <= 1e-12,
+                        "{got} against {want} from {from} to light {index}, soft {soft}"
+                    );
                 }
-                None => (o, None),
-            };
-            for (index, light) in listed.lights.iter().enumerate() {
-                let target = light.position + light.radius * DVec3::new(x, y, z).clamp_length_max(1.0);
-                let to = target - from;
-                let len = to.length();
-                let ray = Ray::new(from, to / len);
-                let want = plain.transmission(&ray, len, &mut scratch);
-                let centre = (light.position - from).length();
-                let Some(b) = listed.light_blockers(index, from, centre, light.radius) else { continue };
-                answered += 1;
-                let own = own_leaf.and_then(|(leaf, front, n, p)| {
-                    listed.own_blocker(leaf, front, n.dot(light.position - p) - light.radius)
-                });
-                own_skips += own.is_some() as usize;
-                shaded += own_leaf.is_some() as usize;
-                partial += (want > 0.0 && want < 1.0) as usize;
-                let got = listed.transmission_among(&b, own, &ray, len, &mut scratch);
-                assert!((got - want).abs() <= 1e-12, "{got} against {want} from {from} to light {index}");
             }
+            assert!(
+                answered > 4000 && shaded > 2000 && own_skips > 1000 && partial > 100,
+                "{answered} {shaded} {own_skips} {partial} (soft {soft})"
+            );
         }
-        assert!(
-            answered > 4000 && shaded > 2000 && own_skips > 1000 && partial > 100,
-            "{answered} {shaded} {own_skips} {partial}"
-        );
     }
 
     #[test]

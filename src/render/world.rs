@@ -117,7 +117,7 @@ pub struct World {
     /// What a light buffer's entry names: the object, and for objects whose
     /// own test costs far more than a box test (CSG, meshes, quadrics) the
     /// slabs of its extent, tested first.
-    pub blockers: Vec<(Top, Option<Node<f64>>)>,
+    pub buffer_objects: Vec<(Top, Option<Node<f64>>)>,
     /// Per leaf: the top-level object it is, where a shadow ray leaving its
     /// surface cannot cross it again (see [`World::own_blocker`]); `None`
     /// for CSG operands, meshes and quadrics.
@@ -239,6 +239,13 @@ fn box_ray(ray: &Ray) -> BoxRay<f64> {
     }
     #[cfg(not(target_arch = "x86_64"))]
     BoxRay::new(ray.o.to_array(), ray.d.to_array())
+}
+
+/// The slab test of an extent with some finite side, which turns away the
+/// rays that miss it before the object's own test; `None` for an extent
+/// with none (it would turn nothing away).
+fn slab_of(e: &Aabb<f64>) -> Option<Node<f64>> {
+    e.min.iter().chain(&e.max).any(|x| x.is_finite()).then(|| Node::from_box(e))
 }
 
 /// The box of everything (an unbounded extent).
@@ -486,37 +493,24 @@ impl World {
         };
         let bvh_tops = bvh.order.iter().map(|&i| objects[bounded[i as usize] as usize]).collect();
         let lone_top = lone.then(|| (objects[bounded[0] as usize], Some(Node::from_box(&boxes[0]))));
-        let listed_tops = lone_top
-            .into_iter()
-            .chain(unbounded.iter().map(|&o| {
-                let top = objects[o as usize];
-                let e = match top {
-                    Top::Leaf(l) => extents[l as usize],
-                    Top::Csg(c) => csg_extents[c as usize],
-                };
-                // A box with some finite side turns away the rays that miss
-                // it before the object's own test; one with none would not.
-                let slab = e.min.iter().chain(&e.max).any(|x| x.is_finite()).then(|| Node::from_box(&e));
-                (top, slab)
-            }))
-            .collect();
-        let bvh = SceneBvh::collapse(&bvh, |first, count| (first, count));
         let top_extent = |top: &Top| match top {
             Top::Leaf(l) => extents[*l as usize],
             Top::Csg(c) => csg_extents[*c as usize],
         };
+        let listed_tops = lone_top
+            .into_iter()
+            .chain(unbounded.iter().map(|&o| {
+                let top = objects[o as usize];
+                (top, slab_of(&top_extent(&top)))
+            }))
+            .collect();
+        let bvh = SceneBvh::collapse(&bvh, |first, count| (first, count));
         let costly = |top: &Top| match top {
             Top::Csg(_) => true,
             Top::Leaf(l) => matches!(leaves[*l as usize].geom, Geom::Mesh(_) | Geom::Quadric { .. }),
         };
-        let blockers = objects
-            .iter()
-            .map(|top| {
-                let e = top_extent(top);
-                let slab = e.min.iter().chain(&e.max).any(|x| x.is_finite()).then(|| Node::from_box(&e));
-                (*top, slab.filter(|_| costly(top)))
-            })
-            .collect();
+        let buffer_objects =
+            objects.iter().map(|top| (*top, slab_of(&top_extent(top)).filter(|_| costly(top)))).collect();
         let mut own_objects = vec![None; leaves.len()];
         for (i, top) in objects.iter().enumerate() {
             if let Top::Leaf(l) = top {
@@ -550,7 +544,7 @@ impl World {
         };
         Ok(World {
             light_buffers,
-            blockers,
+            buffer_objects,
             own_objects,
             bvh_tops,
             listed_tops,
@@ -859,7 +853,7 @@ impl World {
             if e.object == own {
                 continue;
             }
-            let (top, slab) = &self.blockers[e.object as usize];
+            let (top, slab) = &self.buffer_objects[e.object as usize];
             if let Some(slab) = slab
                 && slab.hit(br.get_or_insert_with(|| box_ray(ray)), 0.0, t_max).is_none()
             {

@@ -840,6 +840,36 @@ fn plan_skips_what_cannot_change_the_image() {
     assert_eq!(r.stats.rays.shadow, 0);
 }
 
+/// The plan's light-buffer line: built for the scene's light, not built
+/// (with the reason) for more lights than the cell budget holds, off when
+/// asked; the image is the same in all three.
+#[test]
+fn plan_says_whether_the_lights_have_buffers() {
+    let (_, base) = fixture("sphere");
+    let go = |scene: &Scene, buffers: bool| {
+        let (mut settings, _) = RenderSettings::for_scene(scene, Some(32), Some(24)).unwrap();
+        settings.light_buffers = buffers;
+        render(scene, &settings, &|_| {}).unwrap()
+    };
+    let line = |r: &scenetool::render::Rendered| {
+        let item = r.plan.items.iter().find(|i| i.what == "light buffers").unwrap();
+        (item.runs, item.why.clone())
+    };
+    let with = go(&base, true);
+    let (runs, why) = line(&with);
+    assert!(runs && why.starts_with("1 of 1 light(s)"), "{why}");
+    let without = go(&base, false);
+    assert_eq!(line(&without), (false, "off on the command line".to_string()));
+    assert!(with.image == without.image);
+    // 3000 dim copies of the light: too few cells for each.
+    let mut many = base.clone();
+    let mut light = many.lights[0].clone();
+    light.intensity /= 3000.0;
+    many.lights = vec![light; 3000];
+    let (runs, why) = line(&go(&many, true));
+    assert!(!runs && why == "not built: 3000 lights leave too few cells for each", "{why}");
+}
+
 #[test]
 fn every_accelerator_gives_the_image_of_none() {
     use scenetool::render::Accel;

@@ -48,6 +48,7 @@
 //!   image's contrast over the pixels within `ceil(sqrt(log2(2m)))` (times
 //!   the index for refraction) of it, plus 1/255.
 
+use super::accel::light_buffer::Unbuilt;
 use super::{RenderSettings, world::World};
 use crate::scene::Scene;
 use std::fmt;
@@ -294,16 +295,19 @@ pub fn plan(scene: &Scene, world: &World, settings: &mut RenderSettings) -> Rend
     };
     item("octree", runs, why);
     let built = world.light_buffers.iter().filter(|b| b.is_built()).count();
+    let unbuilt = world.light_buffers.iter().find_map(|b| b.unbuilt());
     let (runs, why) = match world.light_buffers.iter().find(|b| b.is_built()) {
         _ if world.lights.is_empty() => (false, "no lights".to_string()),
         None if settings.accel == super::Accel::None => (false, "off with a plain list".to_string()),
         None if !settings.light_buffers => (false, "off on the command line".to_string()),
-        None if !super::world::light_buffers_fit(world.lights.len()) => {
-            (false, format!("not built: {} lights leave too few cells for each", world.lights.len()))
-        }
-        None => (false, "not built: objects around the lights would crowd every cell".to_string()),
+        None => match unbuilt {
+            Some(Unbuilt::TooFewCells) => {
+                (false, format!("not built: {} lights leave too few cells for each", world.lights.len()))
+            }
+            _ => (false, "not built: objects around the lights would crowd every cell".to_string()),
+        },
         Some(b) => {
-            let (res, _, entries) = b.size();
+            let (res, entries) = b.size();
             let lights = world.lights.len();
             let what = format!("{res} x {res} cells per cube face, {entries} entries in the first");
             (true, format!("{built} of {lights} light(s), {what}"))

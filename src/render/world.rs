@@ -270,13 +270,6 @@ fn union_boxes(a: &Aabb<f64>, b: &Aabb<f64>) -> Aabb<f64> {
 /// coarser buffers, or none.
 const LIGHT_BUFFER_CELLS: usize = 1 << 20;
 
-/// Whether `lights` buffers fit [`LIGHT_BUFFER_CELLS`] at the coarsest
-/// resolution a buffer is built at (for the render plan).
-pub fn light_buffers_fit(lights: usize) -> bool {
-    let res = super::accel::light_buffer::MIN_RES;
-    lights * 6 * res * res <= LIGHT_BUFFER_CELLS
-}
-
 /// How far from a light its buffer answers for unbounded objects (which
 /// it clips to this distance): four times the farthest corner of the
 /// bounded objects' boxes or the eye, so that the shading points of a

@@ -46,7 +46,7 @@ fn resolution(objects: usize, max_cells: usize) -> usize {
 
 /// Fewer cells per face edge than this: no buffer (the light's shadow rays
 /// walk the scene structure).
-pub const MIN_RES: usize = 8;
+const MIN_RES: usize = 8;
 
 /// The most cell listings a build may make, per cell: past that (objects
 /// around or next to the light, covering most of its cells) the build
@@ -79,6 +79,16 @@ pub struct Blockers<'b> {
     pub within: f64,
 }
 
+/// Why a light has an empty buffer (see [`LightBuffer::build`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Unbuilt {
+    /// The cell budget allows fewer than [`MIN_RES`] cells per face edge.
+    TooFewCells,
+    /// The objects would be listed more than [`LISTINGS_PER_CELL`] times
+    /// per cell.
+    Crowded,
+}
+
 /// One light's cube of cells.
 #[derive(Debug)]
 pub struct LightBuffer {
@@ -97,6 +107,8 @@ pub struct LightBuffer {
     /// sends its rays to the scene structure).
     offsets: Vec<u32>,
     entries: Vec<Entry>,
+    /// Why there are no cells, when there are none.
+    unbuilt: Option<Unbuilt>,
 }
 
 /// The face and in-face coordinates (each in [-1, 1]) of a direction: the
@@ -141,7 +153,7 @@ impl LightBuffer {
         max_cells: usize,
     ) -> LightBuffer {
         let res = resolution(objects.len(), max_cells);
-        let empty = LightBuffer {
+        let empty = |why| LightBuffer {
             centre,
             rho,
             reach,
@@ -150,9 +162,10 @@ impl LightBuffer {
             last: 0.0,
             offsets: Vec::new(),
             entries: Vec::new(),
+            unbuilt: Some(why),
         };
         if res < MIN_RES {
-            return empty;
+            return empty(Unbuilt::TooFewCells);
         }
         let clip = Aabb {
             min: (centre - DVec3::splat(reach)).to_array(),
@@ -183,7 +196,7 @@ impl LightBuffer {
                 }
             }
             if listings > LISTINGS_PER_CELL * 6 * res * res {
-                return empty;
+                return empty(Unbuilt::Crowded);
             }
         }
         let mut counts = vec![0u32; 6 * res * res];
@@ -229,6 +242,7 @@ impl LightBuffer {
             last: (res - 1) as f64,
             offsets,
             entries,
+            unbuilt: None,
         }
     }
 
@@ -265,20 +279,21 @@ impl LightBuffer {
         cell_index(u, self.half_res, self.last)
     }
 
-    /// Cells per face edge, cells in all, and entries over all cells (for
-    /// the render plan).
-    pub fn size(&self) -> (usize, usize, usize) {
-        (self.res, self.offsets.len().saturating_sub(1), self.entries.len())
+    /// Cells per face edge and entries over all cells (for the render
+    /// plan).
+    pub fn size(&self) -> (usize, usize) {
+        (self.res, self.entries.len())
     }
 
-    /// Whether the buffer answers at all (see [`LightBuffer::build`]).
+    /// Why the buffer answers nothing, if it does not (see
+    /// [`LightBuffer::build`]).
+    pub fn unbuilt(&self) -> Option<Unbuilt> {
+        self.unbuilt
+    }
+
+    /// Whether the buffer answers at all.
     pub fn is_built(&self) -> bool {
-        self.res > 0
-    }
-
-    /// Cells that send their rays to the scene structure.
-    pub fn crowded(&self) -> usize {
-        self.offsets.iter().filter(|&&o| o & CROWDED != 0).count()
+        self.unbuilt.is_none()
     }
 }
 
@@ -436,9 +451,9 @@ mod tests {
             (0..200).map(|i| (i, cube(DVec3::ZERO, 1.0 + i as f64))).collect();
         let p = DVec3::new(500.0, 1.0, 2.0);
         let around = LightBuffer::build(DVec3::ZERO, 0.0, 1e4, &nested, 1 << 22);
-        assert!(!around.is_built() && around.blockers(p, p.length(), 0.0).is_none());
+        assert!(around.unbuilt() == Some(Unbuilt::Crowded) && around.blockers(p, p.length(), 0.0).is_none());
         let few = LightBuffer::build(DVec3::ZERO, 0.0, 1e4, &nested[..1], 6 * 7 * 7);
-        assert!(!few.is_built() && few.blockers(p, p.length(), 0.0).is_none());
+        assert!(few.unbuilt() == Some(Unbuilt::TooFewCells) && few.blockers(p, p.length(), 0.0).is_none());
         let enough = LightBuffer::build(DVec3::ZERO, 0.0, 1e4, &nested[..1], 6 * 8 * 8);
         assert!(enough.is_built() && enough.size().0 == 8);
     }

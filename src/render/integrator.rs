@@ -23,6 +23,7 @@
 //!   only while that weight is >= the scene's threshold and its depth (the
 //!   number of bounces) is at most the maximum depth.
 
+use super::light::PointLight;
 use super::ray::Ray;
 use super::world::{Scratch, World};
 use glam::DVec3;
@@ -97,6 +98,24 @@ pub fn refract(d: DVec3, n: DVec3, eta: f64) -> Option<DVec3> {
         return None;
     }
     Some((eta * d + (eta * cos_i - k.sqrt()) * n).normalize())
+}
+
+/// [`World::transmission`] for a hard shadow ray its light's buffer cannot
+/// answer: not inlined, so that the scene structure's walk (with its
+/// baseline-ISA copy) stays out of [`Tracer::trace`]'s frame.
+#[inline(never)]
+fn unlisted_transmission(w: &World, ray: &Ray, t_max: f64, scratch: &mut Scratch) -> f64 {
+    w.transmission(ray, t_max, scratch)
+}
+
+/// Where shadow rays leave a hit from: its primitive, whether the hit is on
+/// the side the normal points to, the geometric normal on the side of the
+/// viewer, and the point moved off the surface along it.
+struct Shading {
+    leaf: u32,
+    front: bool,
+    n: DVec3,
+    origin: DVec3,
 }
 
 /// Traces rays through a [`World`].
@@ -184,6 +203,9 @@ impl Tracer<'_> {
         let mut out = m.ka * w.ambient * c;
 
         let shadow_origin = offset(s.p, n, s.eps);
+        // The hard shadow ray's look-up radius (see below), the same for
+        // every light.
+        let off = 2.0 * (shadow_origin - s.p).abs().max_element();
         for (index, light) in w.lights.iter().enumerate() {
             let to = light.position - s.p;
             let dist = to.length();
@@ -196,43 +218,17 @@ impl Tracer<'_> {
             if n.dot(l) <= 0.0 {
                 continue;
             }
-            let ndl = ns.dot(l).max(0.0);
+            let nsl = ns.dot(l);
             let vis = match self.soft_shadows {
                 Some((m, jitter)) if light.radius > 0.0 || self.no_skip => {
-                    // The light's disk facing the point, sampled m x m (a
-                    // point when --no-skip samples a light of radius 0).
-                    let kept_stream = (light.radius == 0.0).then(|| scratch.rng.clone());
-                    let from_centre = (light.position - shadow_origin).length();
-                    let blockers = w.light_blockers(index, shadow_origin, from_centre, light.radius);
-                    let own = blockers.and_then(|_| w.own_blocker(hit.leaf, front, n.dot(to) - light.radius));
-                    let (a, b) = super::sampling::basis(l);
-                    let mut sum = 0.0;
-                    for sb in 0..m {
-                        for sa in 0..m {
-                            let (u1, u2) = super::sampling::stratum(sa, sb, m, jitter, &mut scratch.rng);
-                            let (x, y) = super::sampling::concentric_disk(u1, u2);
-                            let target = light.position + light.radius * (x * a + y * b);
-                            let to = target - shadow_origin;
-                            let len = to.length();
-                            counters.shadow += 1;
-                            let ray = Ray::new(shadow_origin, to / len);
-                            sum += match &blockers {
-                                Some(b) => w.transmission_among(b, own, &ray, len, scratch),
-                                None => w.transmission(&ray, len, scratch),
-                            };
-                        }
-                    }
-                    if let Some(rng) = kept_stream {
-                        scratch.rng = rng;
-                    }
-                    sum / (m * m) as f64
+                    let from = Shading { leaf: hit.leaf, front, n, origin: shadow_origin };
+                    self.area_visibility(index, light, (m, jitter), &from, to, l, scratch, counters)
                 }
                 _ => {
                     // The ray ends `|shadow_origin - s.p|` from the light,
                     // which its buffer is grown by far more than.
                     counters.shadow += 1;
                     let ray = Ray::new(shadow_origin, l);
-                    let off = 2.0 * (shadow_origin - s.p).abs().max_element();
                     match w.light_blockers(index, shadow_origin, dist, off) {
                         Some(b) => w.transmission_among(
                             &b,
@@ -241,14 +237,14 @@ impl Tracer<'_> {
                             dist,
                             scratch,
                         ),
-                        None => w.transmission(&ray, dist, scratch),
+                        None => unlisted_transmission(w, &ray, dist, scratch),
                     }
                 }
             };
             if vis <= 0.0 {
                 continue;
             }
-            let r = 2.0 * ns.dot(l) * ns - l;
+            let r = 2.0 * nsl * ns - l;
             let rv = r.dot(v);
             // pow(0, n) is 0 for every exponent but 0, so a highlight facing
             // away skips the pow call (a measured share of the trace time)
@@ -258,7 +254,7 @@ impl Tracer<'_> {
             } else {
                 0.0
             };
-            out += vis * light.intensity * (m.kd * ndl * c + DVec3::splat(spec));
+            out += vis * light.intensity * (m.kd * nsl.max(0.0) * c + DVec3::splat(spec));
         }
 
         // [reflective] ks and [transparent] kt: a zero skips the ray.
@@ -301,6 +297,55 @@ impl Tracer<'_> {
             }
         }
         out
+    }
+
+    /// The visibility of light `index`'s disk from `from` (`to` and `l`:
+    /// the offset and direction from the hit to the light's centre): the
+    /// mean over `m x m` strata. Kept out of [`Tracer::trace`] (it is called
+    /// once per light and hit for all its samples), so that the hard-shadow
+    /// path's registers and frame do not pay for it.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    fn area_visibility(
+        &self,
+        index: usize,
+        light: &PointLight,
+        (m, jitter): (u32, bool),
+        from: &Shading,
+        to: DVec3,
+        l: DVec3,
+        scratch: &mut Scratch,
+        counters: &mut Counters,
+    ) -> f64 {
+        let w = self.world;
+        let shadow_origin = from.origin;
+        // The light's disk facing the point, sampled m x m (a point when
+        // --no-skip samples a light of radius 0).
+        let kept_stream = (light.radius == 0.0).then(|| scratch.rng.clone());
+        let from_centre = (light.position - shadow_origin).length();
+        let blockers = w.light_blockers(index, shadow_origin, from_centre, light.radius);
+        let own = blockers.and_then(|_| w.own_blocker(from.leaf, from.front, from.n.dot(to) - light.radius));
+        let (a, b) = super::sampling::basis(l);
+        let mut sum = 0.0;
+        for sb in 0..m {
+            for sa in 0..m {
+                let (u1, u2) = super::sampling::stratum(sa, sb, m, jitter, &mut scratch.rng);
+                let (x, y) = super::sampling::concentric_disk(u1, u2);
+                let target = light.position + light.radius * (x * a + y * b);
+                let to = target - shadow_origin;
+                let len = to.length();
+                counters.shadow += 1;
+                let ray = Ray::new(shadow_origin, to / len);
+                sum += match &blockers {
+                    Some(b) => w.transmission_among(b, own, &ray, len, scratch),
+                    None => w.transmission(&ray, len, scratch),
+                };
+            }
+        }
+        if let Some(rng) = kept_stream {
+            scratch.rng = rng;
+        }
+        sum / (m * m) as f64
     }
 
     /// The mean colour along `axis` (`lobe = None`) or over the Phong lobe

@@ -65,7 +65,7 @@ impl Material {
     #[inline]
     pub fn phong(&self, x: f64) -> f64 {
         match self.whole_exponent {
-            Some(n) => x.powi(n),
+            Some(n) => powi(x, n),
             None => x.powf(self.exponent),
         }
     }
@@ -76,6 +76,28 @@ impl Material {
     pub fn shadow_transmission(&self) -> f64 {
         if self.transparent { self.kt.clamp(0.0, 1.0) } else { 0.0 }
     }
+}
+
+/// `x.powi(n)` for `n >= 0`, bit for bit: the repeated squaring of
+/// `compiler-builtins`' `__powidf2`, which `powi` calls, with its products
+/// in the same order, but inlined: the call cost the integrator about 20
+/// instructions per highlight around the loop's own, most of them spills of
+/// the light loop's registers, which a call clobbers.
+#[inline(always)]
+fn powi(mut x: f64, n: i32) -> f64 {
+    let mut bits = n.unsigned_abs();
+    let mut product = 1.0;
+    loop {
+        if bits & 1 != 0 {
+            product *= x;
+        }
+        bits >>= 1;
+        if bits == 0 {
+            break;
+        }
+        x *= x;
+    }
+    if n < 0 { 1.0 / product } else { product }
 }
 
 /// `e` as an `i32` when it is a whole number of at most 1024. Repeated
@@ -89,6 +111,19 @@ fn whole(e: f64) -> Option<i32> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn inlined_powi_has_the_bits_of_the_library_call() {
+        let mut rng = crate::render::sampling::Rng::new(7, 0, 0);
+        let xs =
+            (0..2000).map(|_| rng.next_f64()).chain([0.0, 1.0, 0.5, 1.0 - f64::EPSILON, 1e-300, 1.7, -0.9]);
+        for x in xs {
+            for n in (-3..=1024).chain([i32::MAX, i32::MIN + 1]) {
+                let n = std::hint::black_box(n);
+                assert_eq!(super::powi(x, n).to_bits(), x.powi(n).to_bits(), "{x}^{n}");
+            }
+        }
+    }
+
     #[test]
     fn whole_exponents_take_powi_within_rounding_of_powf() {
         assert_eq!(super::whole(120.0), Some(120));

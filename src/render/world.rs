@@ -852,11 +852,21 @@ impl World {
             {
                 continue;
             }
-            if self.attenuate_top(*top, ray, t_max, scratch, &mut s) {
+            if self.attenuate_listed(*top, ray, t_max, scratch, &mut s) {
                 break;
             }
         }
         s
+    }
+
+    /// [`World::attenuate_top`] for [`World::transmission_among`], kept out
+    /// of its loop: inlined there, LLVM hoisted the set-up of every
+    /// primitive's test (the mesh test's `f32` ray, the box ray's
+    /// reciprocals) above the loop, about 100 instructions per shadow ray
+    /// whichever objects the cell lists (Whitted's are spheres and a plane).
+    #[inline(never)]
+    fn attenuate_listed(&self, top: Top, ray: &Ray, t_max: f64, scratch: &mut Scratch, s: &mut f64) -> bool {
+        self.attenuate_top(top, ray, t_max, scratch, s)
     }
 
     /// Multiplies `s` by the transmission of every crossing of one object;

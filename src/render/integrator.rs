@@ -358,7 +358,12 @@ impl Tracer<'_> {
     /// mirrored back across the tangent plane rather than dropped, so the
     /// lobe's energy is kept (no darkening near grazing angles). Returns the
     /// mean and the number of rays traced.
+    ///
+    /// Inlined, so that a sharp bounce is one call of [`Tracer::trace`]
+    /// (the call of a separate `lobe` cost about 70 instructions per
+    /// secondary ray on Whitted); the glossy fan is not.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn lobe(
         &self,
         axis: DVec3,
@@ -371,10 +376,30 @@ impl Tracer<'_> {
         scratch: &mut Scratch,
         counters: &mut Counters,
     ) -> (DVec3, u64) {
-        let Some((g, jitter)) = lobe else {
-            let r = spawn(s.p, n, s.eps, axis);
-            return (self.trace(&r, depth + 1, weight, scratch, counters), 1);
-        };
+        match lobe {
+            None => {
+                let r = spawn(s.p, n, s.eps, axis);
+                (self.trace(&r, depth + 1, weight, scratch, counters), 1)
+            }
+            Some(lobe) => self.glossy_lobe(axis, n, side, lobe, s, depth, weight, scratch, counters),
+        }
+    }
+
+    /// [`Tracer::lobe`] over a Phong lobe `(g, jitter)`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    fn glossy_lobe(
+        &self,
+        axis: DVec3,
+        n: DVec3,
+        side: f64,
+        (g, jitter): (f64, bool),
+        s: &super::world::Surface,
+        depth: u32,
+        weight: f64,
+        scratch: &mut Scratch,
+        counters: &mut Counters,
+    ) -> (DVec3, u64) {
         let m = if scratch.fanned { 1 } else { self.gloss_per_axis.max(1) };
         let was = scratch.fanned;
         scratch.fanned = true;

@@ -843,30 +843,37 @@ impl World {
             if e.near as f64 > b.within {
                 break;
             }
-            if e.object == own {
-                continue;
-            }
-            let (top, slab) = &self.buffer_objects[e.object as usize];
-            if let Some(slab) = slab
-                && slab.hit(br.get_or_insert_with(|| box_ray(ray)), 0.0, t_max).is_none()
-            {
-                continue;
-            }
-            if self.attenuate_listed(*top, ray, t_max, scratch, &mut s) {
+            if e.object != own && self.attenuate_listed(e.object, &mut br, ray, t_max, scratch, &mut s) {
                 break;
             }
         }
         s
     }
 
-    /// [`World::attenuate_top`] for [`World::transmission_among`], kept out
-    /// of its loop: inlined there, LLVM hoisted the set-up of every
+    /// The attenuation by one listed object of [`World::transmission_among`]
+    /// (its slab first, with the box ray `br` made at the first slab), kept
+    /// out of that loop: inlined there, LLVM hoisted the set-up of every
     /// primitive's test (the mesh test's `f32` ray, the box ray's
-    /// reciprocals) above the loop, about 100 instructions per shadow ray
-    /// whichever objects the cell lists (Whitted's are spheres and a plane).
+    /// reciprocals) above the loop, about 130 instructions per shadow ray
+    /// whichever objects the cell lists (Whitted's are spheres and a plane,
+    /// without slabs).
     #[inline(never)]
-    fn attenuate_listed(&self, top: Top, ray: &Ray, t_max: f64, scratch: &mut Scratch, s: &mut f64) -> bool {
-        self.attenuate_top(top, ray, t_max, scratch, s)
+    fn attenuate_listed(
+        &self,
+        object: u32,
+        br: &mut Option<BoxRay<f64>>,
+        ray: &Ray,
+        t_max: f64,
+        scratch: &mut Scratch,
+        s: &mut f64,
+    ) -> bool {
+        let (top, slab) = &self.buffer_objects[object as usize];
+        if let Some(slab) = slab
+            && slab.hit(br.get_or_insert_with(|| box_ray(ray)), 0.0, t_max).is_none()
+        {
+            return false;
+        }
+        self.attenuate_top(*top, ray, t_max, scratch, s)
     }
 
     /// Multiplies `s` by the transmission of every crossing of one object;

@@ -253,18 +253,19 @@ impl LightBuffer {
     /// object must be considered.
     #[inline(always)]
     pub fn blockers(&self, from: DVec3, distance: f64, radius: f64) -> Option<Blockers<'_>> {
-        if radius > self.rho || self.res == 0 {
+        // (An empty buffer has no offsets: its look-up fails at them.)
+        if radius > self.rho {
             return None;
         }
-        let d = from - self.centre;
         let within = (distance + radius) * (1.0 + 1e-9);
-        // (A NaN distance fails too.)
-        if within.is_nan() || within >= self.reach {
+        // Negated, so that a NaN distance fails too, in one comparison.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if !(within < self.reach) {
             return None;
         }
-        let (face, u, v) = face_of(d)?;
+        let (face, u, v) = face_of(from - self.centre)?;
         let cell = (face * self.res + self.index(v)) * self.res + self.index(u);
-        let (start, end) = (*self.offsets.get(cell)?, *self.offsets.get(cell + 1)?);
+        let (start, end) = self.offsets.get(cell..cell + 2).map(|o| (o[0], o[1]))?;
         if start & CROWDED != 0 {
             return None;
         }

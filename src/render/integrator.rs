@@ -124,8 +124,9 @@ pub struct Tracer<'w> {
     pub max_depth: u32,
     /// Soft shadows: samples per axis on each light's disk, and jitter.
     pub soft_shadows: Option<(u32, bool)>,
-    /// The render's seed (see [`super::sampling`]).
-    pub seed: u64,
+    /// The streams of soft shadows and glossy lobes: the render's seed
+    /// (see [`super::sampling`]) `^ 0x005e_ed0f_9a7e`.
+    pub streams: super::sampling::SeedStreams,
     /// Blurred reflection / refraction: `Some(jitter)` when on.
     pub blur_reflection: Option<bool>,
     pub blur_refraction: Option<bool>,
@@ -156,7 +157,7 @@ impl Tracer<'_> {
             || self.blur_reflection == Some(true)
             || self.blur_refraction == Some(true);
         if draws {
-            scratch.rng = super::sampling::Rng::new(self.seed ^ 0x005e_ed0f_9a7e, pixel, sample);
+            scratch.rng = self.streams.pixel(pixel).sample(sample);
         }
         scratch.fanned = false;
         self.trace(ray, 0, 1.0, scratch, counters)

@@ -439,7 +439,7 @@ pub fn trace_image(
         world,
         max_depth: settings.max_depth,
         soft_shadows: settings.soft_shadows.map(|s| (sampling::per_axis(s.samples), s.jitter)),
-        seed: settings.seed,
+        streams: sampling::SeedStreams::new(settings.seed ^ 0x005e_ed0f_9a7e),
         blur_reflection: settings.blurred_reflection,
         blur_refraction: settings.blurred_refraction,
         gloss_per_axis: sampling::per_axis(settings.gloss_samples),
@@ -448,7 +448,8 @@ pub fn trace_image(
     let camera = world.camera;
     let aa = settings.aa;
     let n = aa.samples.max(1);
-    let seed = settings.seed;
+    let lens_streams = sampling::SeedStreams::new(settings.seed ^ 0x1e25);
+    let aa_streams = sampling::SeedStreams::new(settings.seed);
     // Depth of field: lens basis, diameter, and the focus plane as the
     // parameter along the pinhole ray from the eye through the window
     // (window at t = 1; the focus plane is `focus_distance` beyond it, on
@@ -469,7 +470,7 @@ pub fn trace_image(
             };
             let Some(b) = basis else { return tracer.primary(&pinhole, pixel, sample, scratch, counters) };
             let focus = camera.eye + t_focus * (camera.window_point(s, t) - camera.eye);
-            let mut lens_rng = sampling::Rng::new(seed ^ 0x1e25, pixel, sample);
+            let mut lens_rng = lens_streams.pixel(pixel).sample(sample);
             let mut sum = glam::DVec3::ZERO;
             for lb in 0..m {
                 for la in 0..m {
@@ -495,21 +496,25 @@ pub fn trace_image(
             let (s, t) = ((i as f64 + 0.5) / w as f64, (j as f64 + 0.5) / h as f64);
             sample_window(s, t, pixel_index(i, j), index, scratch, counters)
         };
-    // Sample of stratum (a, b) of pixel (i, j): its centre, or one random
-    // point in it.
-    let stratum_sample =
-        |i: u32, j: u32, (a, b): (u32, u32), scratch: &mut world::Scratch, counters: &mut Counters| {
-            let pixel = pixel_index(i, j);
-            let (da, db) = if aa.jitter {
-                let mut rng = sampling::Rng::new(settings.seed, pixel, (b * n + a) as u64);
-                (rng.next_f64(), rng.next_f64())
-            } else {
-                (0.5, 0.5)
-            };
-            let s = (i as f64 + (a as f64 + da) / n as f64) / w as f64;
-            let t = (j as f64 + (b as f64 + db) / n as f64) / h as f64;
-            sample_window(s, t, pixel, (b * n + a) as u64, scratch, counters)
+    // Sample of stratum (a, b) of pixel (i, j) (whose streams are
+    // `streams`): its centre, or one random point in it.
+    let stratum_sample = |i: u32,
+                          j: u32,
+                          streams: sampling::PixelStreams,
+                          (a, b): (u32, u32),
+                          scratch: &mut world::Scratch,
+                          counters: &mut Counters| {
+        let pixel = pixel_index(i, j);
+        let (da, db) = if aa.jitter {
+            let mut rng = streams.sample((b * n + a) as u64);
+            (rng.next_f64(), rng.next_f64())
+        } else {
+            (0.5, 0.5)
         };
+        let s = (i as f64 + (a as f64 + da) / n as f64) / w as f64;
+        let t = (j as f64 + (b as f64 + db) / n as f64) / h as f64;
+        sample_window(s, t, pixel, (b * n + a) as u64, scratch, counters)
+    };
     let finish = |c: glam::DVec3, counters: &mut Counters| {
         let v = [c.x as f32, c.y as f32, c.z as f32];
         if v.iter().all(|x| x.is_finite()) {
@@ -533,10 +538,10 @@ pub fn trace_image(
     // finer than the pixel, which one probe and its neighbours (all seeing
     // the same phase of the pattern) do not show; and their mean is a
     // better estimate of a flat pixel than one sample.
-    let probe_strata = |pixel: u64| -> [(u32, u32); 2] {
+    let probe_strata = |streams: sampling::PixelStreams| -> [(u32, u32); 2] {
         if aa.jitter {
             let cells = (n * n) as u64;
-            let mut rng = sampling::Rng::new(settings.seed, pixel, cells);
+            let mut rng = streams.sample(cells);
             let first = rng.next_u64() % cells;
             let second = (first + 1 + rng.next_u64() % (cells - 1)) % cells;
             [first, second].map(|k| ((k % n as u64) as u32, (k / n as u64) as u32))
@@ -546,19 +551,21 @@ pub fn trace_image(
         }
     };
     let probe = |i: u32, j: u32, scratch: &mut world::Scratch, counters: &mut Counters| {
-        probe_strata(pixel_index(i, j)).map(|ab| stratum_sample(i, j, ab, scratch, counters))
+        let streams = aa_streams.pixel(pixel_index(i, j));
+        probe_strata(streams).map(|ab| stratum_sample(i, j, streams, ab, scratch, counters))
     };
     // The mean of all n x n strata, given the probes (the first two terms
     // of the sum, so full and adaptive mode add in the same order).
     let all_strata =
         |i: u32, j: u32, probes: [glam::DVec3; 2], scratch: &mut world::Scratch, counters: &mut Counters| {
             counters.refined_pixels += 1;
-            let probed = probe_strata(pixel_index(i, j));
+            let streams = aa_streams.pixel(pixel_index(i, j));
+            let probed = probe_strata(streams);
             let mut sum = probes[0] + probes[1];
             for b in 0..n {
                 for a in 0..n {
                     if !probed.contains(&(a, b)) {
-                        sum += stratum_sample(i, j, (a, b), scratch, counters);
+                        sum += stratum_sample(i, j, streams, (a, b), scratch, counters);
                     }
                 }
             }

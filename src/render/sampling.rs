@@ -20,13 +20,43 @@ pub struct Rng {
     state: u64,
 }
 
+/// The streams of one seed: [`Rng::new`] with the seed's round of the hash
+/// done once (a render makes a stream per pixel sample, or per primary ray).
+#[derive(Clone, Copy, Debug)]
+pub struct SeedStreams {
+    key: u64,
+}
+
+/// The streams of one pixel ([`SeedStreams::pixel`]).
+#[derive(Clone, Copy, Debug)]
+pub struct PixelStreams {
+    key: u64,
+}
+
+impl SeedStreams {
+    pub fn new(seed: u64) -> SeedStreams {
+        SeedStreams { key: mix64(seed ^ 0x9e37_79b9_7f4a_7c15) }
+    }
+
+    /// The streams of pixel `pixel` (row-major index).
+    #[inline]
+    pub fn pixel(self, pixel: u64) -> PixelStreams {
+        PixelStreams { key: mix64(self.key ^ pixel.wrapping_mul(0xd1b5_4a32_d192_ed03)) }
+    }
+}
+
+impl PixelStreams {
+    /// The stream of the pixel's sample `sample`.
+    #[inline]
+    pub fn sample(self, sample: u64) -> Rng {
+        Rng { state: mix64(self.key ^ sample.wrapping_mul(0xa24b_aed4_963e_e407)) }
+    }
+}
+
 impl Rng {
     /// The stream of sample `sample` of pixel `pixel` (row-major index).
     pub fn new(seed: u64, pixel: u64, sample: u64) -> Rng {
-        let h = mix64(seed ^ 0x9e37_79b9_7f4a_7c15);
-        let h = mix64(h ^ pixel.wrapping_mul(0xd1b5_4a32_d192_ed03));
-        let h = mix64(h ^ sample.wrapping_mul(0xa24b_aed4_963e_e407));
-        Rng { state: h }
+        SeedStreams::new(seed).pixel(pixel).sample(sample)
     }
 
     #[inline]
@@ -63,6 +93,27 @@ mod tests {
             worst = worst.max((s - s0).abs() / f64::EPSILON).max((c - c0).abs() / f64::EPSILON);
         }
         assert!(worst <= 2.0, "{worst} units of 2^-52 off libm");
+    }
+
+    #[test]
+    fn kept_rounds_of_the_hash_give_the_streams_of_one_hash() {
+        // A stream's start as it was hashed in one go (every image's
+        // samples depend on these bits).
+        let in_one_go = |seed: u64, pixel: u64, sample: u64| {
+            let h = mix64(seed ^ 0x9e37_79b9_7f4a_7c15);
+            let h = mix64(h ^ pixel.wrapping_mul(0xd1b5_4a32_d192_ed03));
+            Rng { state: mix64(h ^ sample.wrapping_mul(0xa24b_aed4_963e_e407)) }
+        };
+        for seed in [0, 1, 0x1e25, u64::MAX] {
+            let streams = SeedStreams::new(seed);
+            for pixel in [0, 1, 4799, u64::MAX] {
+                let kept = streams.pixel(pixel);
+                for sample in [0, 3, 1 << 40] {
+                    let (mut a, mut b) = (kept.sample(sample), in_one_go(seed, pixel, sample));
+                    assert_eq!((a.next_u64(), a.next_u64()), (b.next_u64(), b.next_u64()));
+                }
+            }
+        }
     }
 
     #[test]

@@ -78,11 +78,11 @@ impl Material {
     }
 }
 
-/// `x.powi(n)` for `n >= 0`, bit for bit: the repeated squaring of
-/// `compiler-builtins`' `__powidf2`, which `powi` calls, with its products
-/// in the same order, but inlined: the call cost the integrator about 20
-/// instructions per highlight around the loop's own, most of them spills of
-/// the light loop's registers, which a call clobbers.
+/// `x.powi(n)`, bit for bit: the repeated squaring of `__powidf2`, the
+/// routine `powi` compiles to (its disassembly in our binary is this loop),
+/// with the products in the same order, but inlined. The call was 1.5% of a
+/// Whitted render (44 instructions per highlight, the loop included), and
+/// it clobbered every vector register of the integrator's light loop.
 #[inline(always)]
 fn powi(mut x: f64, n: i32) -> f64 {
     let mut bits = n.unsigned_abs();

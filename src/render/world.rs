@@ -52,6 +52,22 @@ pub struct Leaf {
     pub bounds: Option<Aabb<f64>>,
 }
 
+/// How a CSG evaluation treats one operand (per leaf; unused for the
+/// others), kept apart from [`Leaf`] so the record every ray's test reads
+/// does not grow.
+#[derive(Clone, Copy, Debug)]
+pub struct Operand {
+    /// The box tested before the operand's own test: its bounds, unless
+    /// they contain the whole tree's, which the scene structure and the
+    /// light buffers' slabs test before an evaluation (so this box would
+    /// turn no ray away).
+    pub cull: Option<Aabb<f64>>,
+    /// The first operand of its tree with the same transform (bit for
+    /// bit): operands of one group share the ray in object space, computed
+    /// once per evaluation.
+    pub xf_group: u32,
+}
+
 /// A top-level object.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Top {
@@ -81,6 +97,8 @@ pub enum SceneAccel {
 #[derive(Debug)]
 pub struct World {
     pub leaves: Vec<Leaf>,
+    /// Per leaf, how CSG evaluation treats it.
+    pub operands: Vec<Operand>,
     pub meshes: Vec<Mesh>,
     pub csgs: Vec<CsgTree>,
     pub objects: Vec<Top>,
@@ -260,6 +278,22 @@ fn intersect_boxes(a: &Aabb<f64>, b: &Aabb<f64>) -> Aabb<f64> {
     out
 }
 
+/// Whether `outer` contains `inner`.
+fn contains(outer: &Aabb<f64>, inner: &Aabb<f64>) -> bool {
+    (0..3).all(|k| outer.min[k] <= inner.min[k] && inner.max[k] <= outer.max[k])
+}
+
+/// Whether two transforms are the same bit for bit (so they map a ray to
+/// the same bits).
+fn same_matrices(a: Option<&Transform>, b: Option<&Transform>) -> bool {
+    let bits =
+        |x: &Transform| (x.m.to_cols_array().map(f64::to_bits), x.inv.to_cols_array().map(f64::to_bits));
+    match (a, b) {
+        (Some(a), Some(b)) => bits(a) == bits(b),
+        _ => false,
+    }
+}
+
 fn union_boxes(a: &Aabb<f64>, b: &Aabb<f64>) -> Aabb<f64> {
     let mut out = *a;
     out.grow(b);
@@ -417,6 +451,8 @@ impl World {
             leaf.bounds = is_finite(e).then_some(*e);
         }
         let mut csg_extents = Vec::with_capacity(csgs.len());
+        let mut operands: Vec<Operand> =
+            (0..leaves.len() as u32).map(|l| Operand { cull: None, xf_group: l }).collect();
         for tree in &mut csgs {
             let mut stack: Vec<Aabb<f64>> = Vec::new();
             for node in tree.nodes() {
@@ -436,6 +472,19 @@ impl World {
             let e = stack.pop().unwrap_or(EVERYTHING);
             tree.bounds = is_finite(&e).then_some(e);
             csg_extents.push(e);
+            let members: Vec<u32> = tree
+                .nodes()
+                .iter()
+                .filter_map(|n| if let CsgNode::Leaf(l) = n { Some(*l) } else { None })
+                .collect();
+            for (k, &l) in members.iter().enumerate() {
+                let leaf = &leaves[l as usize];
+                let cull = leaf.bounds.filter(|b| !tree.bounds.is_some_and(|t| contains(b, &t)));
+                let same =
+                    |other: &&u32| same_matrices(leaves[**other as usize].xf.as_ref(), leaf.xf.as_ref());
+                let first = members[..k].iter().find(same).map_or(l, |&f| operands[f as usize].xf_group);
+                operands[l as usize] = Operand { cull, xf_group: first };
+            }
         }
         let bounds_of = |top: &Top| match top {
             Top::Leaf(l) => leaves[*l as usize].bounds,
@@ -542,6 +591,7 @@ impl World {
             bvh_tops,
             listed_tops,
             leaves,
+            operands,
             meshes,
             csgs,
             objects,
@@ -701,15 +751,32 @@ impl World {
     /// of the result in `scratch.csg.arena`.
     pub fn csg_intervals(&self, csg: u32, ray: &Ray, scratch: &mut Scratch) -> (usize, usize) {
         let tree = &self.csgs[csg as usize];
+        // Both computed when first needed: most operands' boxes are
+        // skipped (see `Leaf::cull`), and the operands of one object
+        // usually share a transform.
         let br = box_ray(ray);
+        let mut local: Option<(u32, DVec3, DVec3)> = None;
         tree.evaluate(&mut scratch.csg, |l, out: &mut Vec<Interval>, hits| {
-            let leaf = &self.leaves[l as usize];
-            if let Some(b) = &leaf.bounds {
-                if b.hit(&br, f64::NEG_INFINITY, f64::INFINITY).is_none() {
-                    return;
-                }
+            let (leaf, operand) = (&self.leaves[l as usize], &self.operands[l as usize]);
+            if let Some(b) = &operand.cull
+                && b.hit(&br, f64::NEG_INFINITY, f64::INFINITY).is_none()
+            {
+                return;
             }
-            let (o, d) = Self::local(leaf, ray);
+            let (o, d) = match &leaf.xf {
+                None => (ray.o, ray.d),
+                Some(xf) => {
+                    let (_, o, d) = match local {
+                        Some(cached) if cached.0 == operand.xf_group => cached,
+                        _ => *local.insert((
+                            operand.xf_group,
+                            xf.point_to_object(ray.o),
+                            xf.vector_to_object(ray.d),
+                        )),
+                    };
+                    (o, d)
+                }
+            };
             leaf.geom.intervals(&self.meshes, o, d, l, out, hits);
         })
     }
@@ -1072,6 +1139,63 @@ mod tests {
             assert_eq!(all, s);
         }
         assert!(hits > 5_000, "{hits} hits: the rays must meet the objects");
+    }
+
+    /// The CSG evaluation's shortcuts (operand boxes that add nothing to
+    /// the tree's skipped, one object-space ray per shared transform, empty
+    /// right operands of differences and intersections not combined) give
+    /// the intervals of the plain evaluation, bit for bit: the showcase's
+    /// drilled cube and `SCENE`'s capped cylinder, random rays through their
+    /// boxes.
+    #[test]
+    fn csg_shortcuts_give_the_intervals_of_the_plain_evaluation() {
+        let showcase = include_str!("../../fixtures/showcase.scene");
+        let mut evaluated = 0;
+        for text in [showcase, SCENE] {
+            let scene = crate::syntax::parse_str(text).scene.expect("the scene parses");
+            let w = World::build(&scene, Path::new(".")).unwrap();
+            let (mut scratch, mut plain) = (Scratch::default(), CsgScratch::default());
+            let mut rng = Rng::new(41, 0, 0);
+            for (c, tree) in w.csgs.iter().enumerate() {
+                let b = tree.bounds.expect("both trees are bounded");
+                if text == showcase {
+                    // The drilled cube: one transform for all five operands,
+                    // no operand box left to test.
+                    let ops: Vec<&Operand> = tree
+                        .nodes()
+                        .iter()
+                        .filter_map(|n| {
+                            if let CsgNode::Leaf(l) = n { Some(&w.operands[*l as usize]) } else { None }
+                        })
+                        .collect();
+                    assert_eq!(ops.len(), 5);
+                    assert!(ops.iter().all(|o| o.xf_group == ops[0].xf_group && o.cull.is_none()));
+                }
+                let (lo, hi) = (DVec3::from_array(b.min), DVec3::from_array(b.max));
+                for _ in 0..5000 {
+                    let mut next = || DVec3::new(rng.next_f64(), rng.next_f64(), rng.next_f64());
+                    let o = lo + (hi - lo) * (3.0 * next() - 1.0);
+                    let ray = Ray::new(o, (lo + (hi - lo) * next() - o).normalize());
+                    let (s, e) = w.csg_intervals(c as u32, &ray, &mut scratch);
+                    let br = box_ray(&ray);
+                    let (ps, pe) = tree.evaluate(&mut plain, |l, out, hits| {
+                        let leaf = &w.leaves[l as usize];
+                        if leaf.bounds.is_some_and(|b| b.hit(&br, f64::NEG_INFINITY, f64::INFINITY).is_none())
+                        {
+                            return;
+                        }
+                        let (o, d) = World::local(leaf, &ray);
+                        leaf.geom.intervals(&w.meshes, o, d, l, out, hits);
+                    });
+                    let bits = |v: &[Interval]| {
+                        v.iter().map(|i| (i.t0.to_bits(), i.t1.to_bits(), i.e0, i.e1)).collect::<Vec<_>>()
+                    };
+                    assert_eq!(bits(&scratch.csg.arena[s..e]), bits(&plain.arena[ps..pe]), "{ray:?}");
+                    evaluated += (e > s) as usize;
+                }
+            }
+        }
+        assert!(evaluated > 2000, "{evaluated} rays met the objects");
     }
 
     /// Spheres of random sizes in [-5, 5]^3, a third of them transparent,

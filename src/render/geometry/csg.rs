@@ -263,6 +263,20 @@ impl CsgTree {
                     let (Some(rb), Some(ra)) = (stack.pop(), stack.pop()) else {
                         return (0, 0);
                     };
+                    if rb.0 == rb.1 && op != CsgOp::Union {
+                        // An empty right operand: a difference leaves the
+                        // left one as it is, an intersection is empty. (A
+                        // union would still merge touching intervals.)
+                        let end = if op == CsgOp::Difference { ra.1 } else { ra.0 };
+                        if cfg!(debug_assertions) {
+                            tmp.clear();
+                            combine(op, &arena[ra.0..ra.1], &[], tmp);
+                            assert_eq!(tmp[..], arena[ra.0..end]);
+                        }
+                        arena.truncate(end);
+                        stack.push((ra.0, end));
+                        continue;
+                    }
                     tmp.clear();
                     combine(op, &arena[ra.0..ra.1], &arena[rb.0..rb.1], tmp);
                     arena.truncate(ra.0);

@@ -327,8 +327,10 @@ impl Geom {
 
     /// The natural texture coordinates (u, v) of a surface point in object
     /// space (`docs/format.md` section 5.1), before taking fractional parts.
-    /// `scale` is the `texture_scale` of planar mappings.
-    #[inline]
+    /// `scale` is the `texture_scale` of planar mappings. Inlined by force
+    /// into the hit record, where LLVM called it (for the checker floors
+    /// of whitted, the showcase and depth of field).
+    #[inline(always)]
     pub fn uv(&self, meshes: &[Mesh], p: DVec3, sub: u32, scale: f64) -> (f64, f64) {
         match self {
             Geom::Sphere { c, r } => {

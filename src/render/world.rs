@@ -751,9 +751,12 @@ impl World {
     /// of the result in `scratch.csg.arena`.
     pub fn csg_intervals(&self, csg: u32, ray: &Ray, scratch: &mut Scratch) -> (usize, usize) {
         let tree = &self.csgs[csg as usize];
-        // Both computed when first needed: most operands' boxes are
-        // skipped (see `Leaf::cull`), and the operands of one object
-        // usually share a transform.
+        // The object-space ray is computed once per transform (the
+        // operands of one object usually share theirs). The box ray is
+        // computed for every evaluation: made conditional (a tree without
+        // an operand box to test, see `Operand::cull`, needs none), the
+        // build laid out the closest-hit and shadow-ray walks worse
+        // (whitted, which has no CSG: 452.9 M -> 457.4 M instructions).
         let br = box_ray(ray);
         let mut local: Option<(u32, DVec3, DVec3)> = None;
         tree.evaluate(&mut scratch.csg, |l, out: &mut Vec<Interval>, hits| {

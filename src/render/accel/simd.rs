@@ -649,6 +649,10 @@ mod f64_tests {
 
     /// Every operation of [`Lanes`] on `L`, as bit patterns of lanes.
     fn lane_results<L: Lanes<4, f64>>(a: [f64; 4], b: [f64; 4]) -> Vec<u64> {
+        // black_box: folded at compile time (an optimised build inlines
+        // the baseline lanes, not the AVX function), `inf - inf` gives
+        // LLVM's positive NaN instead of the processor's negative one.
+        let (a, b) = std::hint::black_box((a, b));
         let (a, b) = (L::load(&a), L::load(&b));
         let mut out = Vec::new();
         for v in [a - b, a * b, a.min(b), a.max(b), a.select_non_negative(b, a), L::splat(-0.0)] {
@@ -729,6 +733,8 @@ mod tests {
 
     /// Every operation of [`Lanes`] on `L`, as bit patterns of lanes.
     fn lane_results<L: Lanes<8>>(a: [f32; 8], b: [f32; 8]) -> Vec<u32> {
+        // black_box: as for the `f64` lanes (NaN signs of folded constants).
+        let (a, b) = std::hint::black_box((a, b));
         let (a, b) = (L::load(&a), L::load(&b));
         let mut out = Vec::new();
         for v in [a - b, a * b, a.min(b), a.max(b), a.select_non_negative(b, a), L::splat(-0.0)] {

@@ -739,13 +739,21 @@ impl World {
     }
 
     /// [`World::transmission`] with the scene BVH's box tests in lanes `L`.
+    ///
+    /// The `f64` box ray (three divisions) is made only for a box test
+    /// that runs: none for a scene tree that is empty, none for a listed
+    /// mesh. A mesh's walk starts with its root's slab test of its
+    /// children, whose boxes make up the mesh's box, so the listed slab in
+    /// front of it turned away nothing the walk would not (and every shadow
+    /// ray that leaves the mesh passed it); the hits, which the triangle
+    /// tests decide, are the same.
     #[inline(always)]
     fn transmission_in<L: NotGreater<4, f64>>(&self, ray: &Ray, t_max: f64, scratch: &mut Scratch) -> f64 {
         let mut s = 1.0;
-        let br = box_ray(ray);
         match &self.accel {
+            SceneAccel::Bvh if self.bvh.is_empty() => {}
             SceneAccel::Bvh => self.bvh.traverse_any::<L, _>(
-                &br,
+                &box_ray(ray),
                 0.0,
                 t_max,
                 #[inline(always)]
@@ -763,7 +771,7 @@ impl World {
                 // so it attenuates once.
                 let mut mailbox = std::mem::take(&mut scratch.octree_mailbox);
                 tree.traverse_any::<L>(
-                    &br,
+                    &box_ray(ray),
                     0.0,
                     t_max,
                     &mut mailbox,
@@ -781,8 +789,15 @@ impl World {
             }
         }
         if s > 0.0 {
+            let mut br = None;
+            // `black_box`: LLVM otherwise made the box ray before the loop
+            // (its divisions cannot trap, so it may), for every ray.
+            let first_box_ray = || box_ray(std::hint::black_box(ray));
             for (top, slab) in &self.listed_tops {
-                if slab.as_ref().is_some_and(|b| b.hit(&br, 0.0, t_max).is_none()) {
+                if let Some(slab) = slab
+                    && !self.tests_own_box(*top)
+                    && slab.hit(br.get_or_insert_with(first_box_ray), 0.0, t_max).is_none()
+                {
                     continue;
                 }
                 if self.attenuate_top(*top, ray, t_max, scratch, &mut s) {
@@ -791,6 +806,13 @@ impl World {
             }
         }
         s
+    }
+
+    /// Whether an object's own test begins with a test of its box (a
+    /// mesh's walk), so a slab test in front of it only repeats that.
+    #[inline(always)]
+    fn tests_own_box(&self, top: Top) -> bool {
+        matches!(top, Top::Leaf(l) if matches!(self.leaves[l as usize].geom, Geom::Mesh(_)))
     }
 
     /// What may block a shadow segment from `from`, `distance` from light

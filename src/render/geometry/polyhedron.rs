@@ -73,8 +73,9 @@ impl MeshRay {
     pub fn new(o: DVec3, d: DVec3) -> MeshRay {
         let o = [o.x as f32, o.y as f32, o.z as f32];
         let d = [d.x as f32, d.y as f32, d.z as f32];
-        let woop = WoopRay::new(o, d);
-        MeshRay { boxes: BoxRay::new(o, d), woop, woop4: WoopRay4::new(&woop) }
+        let boxes = BoxRay::new(o, d);
+        let woop = WoopRay::with_inverse(o, d, boxes.inv_d);
+        MeshRay { boxes, woop, woop4: WoopRay4::new(&woop) }
     }
 }
 

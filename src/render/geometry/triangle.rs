@@ -24,6 +24,19 @@ pub struct WoopRay<R> {
 
 impl<R: Real> WoopRay<R> {
     pub fn new(o: [R; 3], d: [R; 3]) -> WoopRay<R> {
+        WoopRay::with_inverse_of(o, d, |kz| R::ONE / d[kz])
+    }
+
+    /// [`WoopRay::new`] for a ray whose inverse direction `inv_d` is at
+    /// hand (the box test's): `Sz` is `1 / d[kz]`, that same division, so
+    /// it is read instead of done again.
+    #[inline(always)]
+    pub fn with_inverse(o: [R; 3], d: [R; 3], inv_d: [R; 3]) -> WoopRay<R> {
+        WoopRay::with_inverse_of(o, d, |kz| inv_d[kz])
+    }
+
+    #[inline(always)]
+    fn with_inverse_of(o: [R; 3], d: [R; 3], inverse: impl FnOnce(usize) -> R) -> WoopRay<R> {
         let ad = [d[0].abs(), d[1].abs(), d[2].abs()];
         let kz = if ad[0] > ad[1] {
             if ad[0] > ad[2] { 0 } else { 2 }
@@ -38,7 +51,7 @@ impl<R: Real> WoopRay<R> {
         if d[kz] < R::ZERO {
             std::mem::swap(&mut kx, &mut ky);
         }
-        let s = [d[kx] / d[kz], d[ky] / d[kz], R::ONE / d[kz]];
+        let s = [d[kx] / d[kz], d[ky] / d[kz], inverse(kz)];
         WoopRay { o, k: [kx, ky, kz], s }
     }
 }

@@ -18,6 +18,13 @@
 //!   the primary rays, and for every hit whose geometric normal (turned
 //!   towards the eye) faces rtbench's point light, one any-hit shadow ray
 //!   to the light; the rate counts both kinds of ray, as rtbench does.
+//!   A hit's point, geometric normal and offset come from
+//!   `World::hit_frame` (the same bits as `World::surface`'s, without the
+//!   shading normal, colour and material, which rtbench does not compute
+//!   either: `rtcIntersect1` hands it `Ng` and `t`, and it takes
+//!   `o + t d`). Until the seventh session the bench called
+//!   `World::surface` here (369 instructions per hit against 235, see
+//!   "Shadow rays (trav6)" in docs/performance.md).
 //!
 //! Run: `cargo bench --bench render` (one group: `cargo bench --bench render -- primary`).
 //!
@@ -159,7 +166,7 @@ fn prim_shadow_frame<const SEQUENTIAL: bool>(world: &World) -> u64 {
     by_tiles::<SEQUENTIAL>(|x, y, scratch| {
         let ray = rtbench_ray(x, y);
         let Some(hit) = world.intersect(&ray, 0.0, f64::INFINITY, scratch) else { return 1 };
-        let s = world.surface(&ray, &hit);
+        let s = world.hit_frame(&ray, &hit);
         let n = if s.n.dot(ray.d) < 0.0 { s.n } else { -s.n };
         let to = LIGHT - s.p;
         if n.dot(to) <= 0.0 {

@@ -149,6 +149,18 @@ pub struct Surface {
     pub solid: bool,
 }
 
+/// The geometric part of [`Surface`]: what a ray spawned at a hit needs,
+/// without the material (see [`World::hit_frame`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HitFrame {
+    /// The hit point, on the surface ([`Surface::p`]).
+    pub p: DVec3,
+    /// Unit geometric normal ([`Surface::n`]).
+    pub n: DVec3,
+    /// Self-intersection offset ([`Surface::eps`]).
+    pub eps: f64,
+}
+
 /// Per-thread buffers.
 #[derive(Debug)]
 pub struct Scratch {
@@ -922,6 +934,50 @@ impl World {
         }
     }
 
+    /// Point, unit geometric normal and offset of a hit, as
+    /// [`World::surface`] computes them (the same operations, so the same
+    /// bits), without the shading normal, the colour and the material: for
+    /// a caller that only spawns a ray from the hit (a shadow ray in the
+    /// render bench, doing what Embree's `rtcIntersect1` hands its caller,
+    /// the geometric normal and `t`).
+    #[inline]
+    pub fn hit_frame(&self, ray: &Ray, hit: &Hit) -> HitFrame {
+        let leaf = &self.leaves[hit.leaf as usize];
+        let (o, d) = Self::local(leaf, ray);
+        let max_abs = |v: DVec3| v.abs().max_element();
+        let (p_obj, n_obj, eps_obj) = match leaf.geom {
+            // One fetch of the triangle for both (and no dispatch).
+            Geom::Mesh(m) => {
+                let (p, n) = self.meshes[m as usize].refine_with_normal(hit.sub, o + hit.t * d);
+                (p, n, super::geometry::EPS_F32 * max_abs(p))
+            }
+            ref geom => {
+                let p = geom.refine(&self.meshes, o + hit.t * d, hit.sub);
+                let mut eps = geom.eps() * max_abs(p);
+                if matches!(geom, Geom::Quadric { .. }) {
+                    eps += super::geometry::EPS_F64 * (hit.t.abs() * max_abs(d) + max_abs(o));
+                }
+                (p, geom.normal(&self.meshes, p, hit.sub), eps)
+            }
+        };
+        let (p, n, eps) = match &leaf.xf {
+            Some(xf) => {
+                let p = xf.point_to_world(p_obj);
+                (p, xf.normal_to_world(n_obj), eps_obj * xf.scale + super::geometry::EPS_F64 * max_abs(p))
+            }
+            None => (p_obj, n_obj, eps_obj),
+        };
+        let mut n = n.normalize();
+        if !n.is_finite() {
+            // A degenerate gradient (the apex of a cone): face the ray.
+            n = -ray.d;
+        }
+        if hit.flip {
+            n = -n;
+        }
+        HitFrame { p, n, eps: eps.max(1e-300) }
+    }
+
     /// Point, normal, offset and material of a hit.
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> Surface {
         self.surface_with(ray, hit, false)
@@ -1146,6 +1202,31 @@ mod tests {
                 (hit.map(|h| (h.t.to_bits(), h.leaf, h.sub)), s.to_bits())
             })
             .collect()
+    }
+
+    #[test]
+    fn the_hit_frame_is_the_surfaces_point_normal_and_offset() {
+        // The showcase has every kind of object (transforms, CSG, a mesh).
+        let showcase = crate::syntax::parse_str(include_str!("../../fixtures/showcase.scene"));
+        let scenes = [showcase.scene.expect("the showcase parses"), one_mesh(true)];
+        for scene in &scenes {
+            let world = World::build(scene, Path::new(".")).unwrap();
+            let mut rng = Rng::new(31, 0, 0);
+            let mut next = || rng.next_f64() - 0.5;
+            let mut scratch = Scratch::default();
+            let mut hits = 0;
+            for _ in 0..4000 {
+                let o = DVec3::new(14.0 * next(), 14.0 * next(), 14.0 * next());
+                let ray = Ray::new(o, DVec3::new(next(), next(), next()));
+                let Some(hit) = world.intersect(&ray, 0.0, f64::INFINITY, &mut scratch) else { continue };
+                let s = world.surface(&ray, &hit);
+                let f = world.hit_frame(&ray, &hit);
+                let bits = |v: DVec3| v.to_array().map(f64::to_bits);
+                assert_eq!((bits(f.p), bits(f.n), f.eps.to_bits()), (bits(s.p), bits(s.n), s.eps.to_bits()));
+                hits += 1;
+            }
+            assert!(hits > 500, "{hits}");
+        }
     }
 
     /// A scene whose only bounded object is a mesh (a soup of small

@@ -325,11 +325,17 @@ impl Mesh {
     /// spawned ray needs to cover only the rounding of the next ray's
     /// origin to `f32`.
     pub fn refine(&self, tri: u32, p: DVec3) -> DVec3 {
-        // The normal of [`Mesh::normal`], from one fetch of the vertices.
+        self.refine_with_normal(tri, p).0
+    }
+
+    /// [`Mesh::refine`] and [`Mesh::normal`] from one fetch of the
+    /// vertices (the refinement needs the normal anyway).
+    #[inline]
+    pub fn refine_with_normal(&self, tri: u32, p: DVec3) -> (DVec3, DVec3) {
         let [a, b, c] = self.vertices(tri);
         let n = (b - a).cross(c - a);
         let nn = n.length_squared();
-        if nn > 0.0 { p - n * ((p - a).dot(n) / nn) } else { p }
+        (if nn > 0.0 { p - n * ((p - a).dot(n) / nn) } else { p }, n)
     }
 }
 

@@ -167,6 +167,18 @@ pub struct Surface {
     pub solid: bool,
 }
 
+/// The geometric part of [`Surface`]: what a ray spawned at a hit needs,
+/// without the material (see [`World::hit_frame`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HitFrame {
+    /// The hit point, on the surface ([`Surface::p`]).
+    pub p: DVec3,
+    /// Unit geometric normal ([`Surface::n`]).
+    pub n: DVec3,
+    /// Self-intersection offset ([`Surface::eps`]).
+    pub eps: f64,
+}
+
 /// Per-thread buffers.
 #[derive(Debug)]
 pub struct Scratch {
@@ -809,13 +821,21 @@ impl World {
     }
 
     /// [`World::transmission`] with the scene BVH's box tests in lanes `L`.
+    ///
+    /// The `f64` box ray (three divisions) is made only for a box test
+    /// that runs: none for a scene tree that is empty, none for a listed
+    /// mesh. A mesh's walk starts with its root's slab test of its
+    /// children, whose boxes make up the mesh's box, so the listed slab in
+    /// front of it turned away nothing the walk would not (and every shadow
+    /// ray that leaves the mesh passed it); the hits, which the triangle
+    /// tests decide, are the same.
     #[inline(always)]
     fn transmission_in<L: NotGreater<4, f64>>(&self, ray: &Ray, t_max: f64, scratch: &mut Scratch) -> f64 {
         let mut s = 1.0;
-        let br = box_ray(ray);
         match &self.accel {
+            SceneAccel::Bvh if self.bvh.is_empty() => {}
             SceneAccel::Bvh => self.bvh.traverse_any::<L, _>(
-                &br,
+                &box_ray(ray),
                 0.0,
                 t_max,
                 #[inline(always)]
@@ -833,7 +853,7 @@ impl World {
                 // so it attenuates once.
                 let mut mailbox = std::mem::take(&mut scratch.octree_mailbox);
                 tree.traverse_any::<L>(
-                    &br,
+                    &box_ray(ray),
                     0.0,
                     t_max,
                     &mut mailbox,
@@ -851,8 +871,15 @@ impl World {
             }
         }
         if s > 0.0 {
+            let mut br = None;
+            // `black_box`: LLVM otherwise made the box ray before the loop
+            // (its divisions cannot trap, so it may), for every ray.
+            let first_box_ray = || box_ray(std::hint::black_box(ray));
             for (top, slab) in &self.listed_tops {
-                if slab.as_ref().is_some_and(|b| b.hit(&br, 0.0, t_max).is_none()) {
+                if let Some(slab) = slab
+                    && !self.tests_own_box(*top)
+                    && slab.hit(br.get_or_insert_with(first_box_ray), 0.0, t_max).is_none()
+                {
                     continue;
                 }
                 if self.attenuate_top(*top, ray, t_max, scratch, &mut s) {
@@ -861,6 +888,13 @@ impl World {
             }
         }
         s
+    }
+
+    /// Whether an object's own test begins with a test of its box (a
+    /// mesh's walk), so a slab test in front of it only repeats that.
+    #[inline(always)]
+    fn tests_own_box(&self, top: Top) -> bool {
+        matches!(top, Top::Leaf(l) if matches!(self.leaves[l as usize].geom, Geom::Mesh(_)))
     }
 
     /// What may block a shadow segment from `from`, `distance` from light
@@ -985,6 +1019,50 @@ impl World {
                 false
             }
         }
+    }
+
+    /// Point, unit geometric normal and offset of a hit, as
+    /// [`World::surface`] computes them (the same operations, so the same
+    /// bits), without the shading normal, the colour and the material: for
+    /// a caller that only spawns a ray from the hit (a shadow ray in the
+    /// render bench, doing what Embree's `rtcIntersect1` hands its caller,
+    /// the geometric normal and `t`).
+    #[inline]
+    pub fn hit_frame(&self, ray: &Ray, hit: &Hit) -> HitFrame {
+        let leaf = &self.leaves[hit.leaf as usize];
+        let (o, d) = Self::local(leaf, ray);
+        let max_abs = |v: DVec3| v.abs().max_element();
+        let (p_obj, n_obj, eps_obj) = match leaf.geom {
+            // One fetch of the triangle for both (and no dispatch).
+            Geom::Mesh(m) => {
+                let (p, n) = self.meshes[m as usize].refine_with_normal(hit.sub, o + hit.t * d);
+                (p, n, super::geometry::EPS_F32 * max_abs(p))
+            }
+            ref geom => {
+                let p = geom.refine(&self.meshes, o + hit.t * d, hit.sub);
+                let mut eps = geom.eps() * max_abs(p);
+                if matches!(geom, Geom::Quadric { .. }) {
+                    eps += super::geometry::EPS_F64 * (hit.t.abs() * max_abs(d) + max_abs(o));
+                }
+                (p, geom.normal(&self.meshes, p, hit.sub), eps)
+            }
+        };
+        let (p, n, eps) = match &leaf.xf {
+            Some(xf) => {
+                let p = xf.point_to_world(p_obj);
+                (p, xf.normal_to_world(n_obj), eps_obj * xf.scale + super::geometry::EPS_F64 * max_abs(p))
+            }
+            None => (p_obj, n_obj, eps_obj),
+        };
+        let mut n = n.normalize();
+        if !n.is_finite() {
+            // A degenerate gradient (the apex of a cone): face the ray.
+            n = -ray.d;
+        }
+        if hit.flip {
+            n = -n;
+        }
+        HitFrame { p, n, eps: eps.max(1e-300) }
     }
 
     /// Point, normal, offset and material of a hit.
@@ -1268,6 +1346,31 @@ mod tests {
                 (hit.map(|h| (h.t.to_bits(), h.leaf, h.sub)), s.to_bits())
             })
             .collect()
+    }
+
+    #[test]
+    fn the_hit_frame_is_the_surfaces_point_normal_and_offset() {
+        // The showcase has every kind of object (transforms, CSG, a mesh).
+        let showcase = crate::syntax::parse_str(include_str!("../../fixtures/showcase.scene"));
+        let scenes = [showcase.scene.expect("the showcase parses"), one_mesh(true)];
+        for scene in &scenes {
+            let world = World::build(scene, Path::new(".")).unwrap();
+            let mut rng = Rng::new(31, 0, 0);
+            let mut next = || rng.next_f64() - 0.5;
+            let mut scratch = Scratch::default();
+            let mut hits = 0;
+            for _ in 0..4000 {
+                let o = DVec3::new(14.0 * next(), 14.0 * next(), 14.0 * next());
+                let ray = Ray::new(o, DVec3::new(next(), next(), next()));
+                let Some(hit) = world.intersect(&ray, 0.0, f64::INFINITY, &mut scratch) else { continue };
+                let s = world.surface(&ray, &hit);
+                let f = world.hit_frame(&ray, &hit);
+                let bits = |v: DVec3| v.to_array().map(f64::to_bits);
+                assert_eq!((bits(f.p), bits(f.n), f.eps.to_bits()), (bits(s.p), bits(s.n), s.eps.to_bits()));
+                hits += 1;
+            }
+            assert!(hits > 500, "{hits}");
+        }
     }
 
     /// A scene whose only bounded object is a mesh (a soup of small

@@ -69,11 +69,11 @@ const OCT: u32 = u32::MAX - 1;
 #[derive(Clone, Debug, PartialEq)]
 #[repr(C, align(64))]
 struct SplitNode<const N: usize, const H: usize> {
-    /// `bounds[half][side][axis][lane]`: the content boxes of the children
-    /// in lanes `4 half + lane`, minima (`side` 0) and maxima (1). An
-    /// unused lane's box is empty (`+inf` minima, `-inf` maxima).
-    bounds: [[[[f64; 4]; 3]; 2]; H],
-    /// Per lane: a split child's node, or a leaf's first entry in `items`.
+    /// `bounds[half][3 side + axis][lane]`: the content boxes of the
+    /// children in lanes `4 half + lane`, minima (`side` 0) and maxima (1).
+    /// An unused lane's box is empty (`+inf` minima, `-inf` maxima).
+    bounds: [[[f64; 4]; 6]; H],
+    /// Per lane: a split child's node, or a leaf's first chunk in `items`.
     index: [u32; N],
     /// Per lane: [`QUAD`], [`OCT`], or a leaf's number of objects.
     count: [u32; N],
@@ -90,20 +90,20 @@ type Quad = SplitNode<4, 1>;
 /// A split cell of five to eight: 512 bytes.
 type Oct = SplitNode<8, 2>;
 
-/// An object's box, its planes indexed by side as in [`SplitNode::bounds`]
-/// (`planes[0]` the minima, `planes[1]` the maxima), kept once per object,
+/// An object's box, its planes indexed as in [`SplitNode::bounds`]
+/// (`planes[3 side + axis]`, side 0 the minima, 1 the maxima), kept once per object,
 /// not per leaf entry: an object straddling many leaves would otherwise
 /// multiply it. Tested before the object itself, it spares the exact test
 /// (a division and a square root for a sphere) for most objects of a leaf
 /// the ray passes beside.
 #[derive(Clone, Debug, PartialEq)]
 struct ObjectBox {
-    planes: [[f64; 3]; 2],
+    planes: [f64; 6],
 }
 
 impl ObjectBox {
     fn new(b: &Aabb<f64>) -> ObjectBox {
-        ObjectBox { planes: [b.min, b.max] }
+        ObjectBox { planes: std::array::from_fn(|i| if i < 3 { b.min[i] } else { b.max[i - 3] }) }
     }
 }
 
@@ -114,8 +114,11 @@ impl ObjectBox {
 struct RayLanes<L> {
     o: [L; 3],
     inv: [L; 3],
-    /// Per axis: the `bounds` or `planes` side of the near plane.
-    near: [usize; 3],
+    /// The planes the ray enters (`planes[k]`, axis `k`) and leaves
+    /// (`planes[3 + k]`) through, as indices `3 side + axis` of
+    /// [`SplitNode::bounds`] and [`ObjectBox::planes`] (all below 6), worked
+    /// out once per ray rather than at every box.
+    planes: [usize; 6],
     t_min: L,
 }
 
@@ -125,7 +128,10 @@ impl<L: Lanes<4, f64>> RayLanes<L> {
         RayLanes {
             o: ray.o.map(L::splat),
             inv: ray.inv_d.map(L::splat),
-            near: [ray.neg[0] & 1, ray.neg[1] & 1, ray.neg[2] & 1],
+            planes: std::array::from_fn(|i| {
+                let (k, far) = (i % 3, i / 3);
+                3 * ((ray.neg[k] & 1) ^ far) + k
+            }),
             t_min: L::splat(t_min),
         }
     }
@@ -136,21 +142,17 @@ impl<L: Lanes<4, f64>> RayLanes<L> {
     /// bit `j` set where the ray may cross `boxes[j]` in `(t_min, t_max)`.
     #[inline(always)]
     fn crosses(&self, boxes: [&ObjectBox; 4], t_max: f64) -> u32 {
-        let plane = |side: usize, k: usize| {
-            L::load(&[
-                boxes[0].planes[side][k],
-                boxes[1].planes[side][k],
-                boxes[2].planes[side][k],
-                boxes[3].planes[side][k],
-            ])
+        // SAFETY: `planes` holds indices below 6 (`RayLanes::new`).
+        let plane = |i: usize| {
+            let p = unsafe { *self.planes.get_unchecked(i) };
+            L::load(&boxes.map(|b| unsafe { *b.planes.get_unchecked(p) }))
         };
-        let (nx, ny, nz) = (self.near[0], self.near[1], self.near[2]);
-        let x0 = (plane(nx, 0) - self.o[0]) * self.inv[0];
-        let x1 = (plane(1 - nx, 0) - self.o[0]) * self.inv[0];
-        let y0 = (plane(ny, 1) - self.o[1]) * self.inv[1];
-        let y1 = (plane(1 - ny, 1) - self.o[1]) * self.inv[1];
-        let z0 = (plane(nz, 2) - self.o[2]) * self.inv[2];
-        let z1 = (plane(1 - nz, 2) - self.o[2]) * self.inv[2];
+        let x0 = (plane(0) - self.o[0]) * self.inv[0];
+        let x1 = (plane(3) - self.o[0]) * self.inv[0];
+        let y0 = (plane(1) - self.o[1]) * self.inv[1];
+        let y1 = (plane(4) - self.o[1]) * self.inv[1];
+        let z0 = (plane(2) - self.o[2]) * self.inv[2];
+        let z1 = (plane(5) - self.o[2]) * self.inv[2];
         let near = x0.max(y0.max(z0.max(self.t_min)));
         let far = x1.min(y1.min(z1));
         // `far >= 0 ? far (1 + s) : far (1 - s)` is the larger product.
@@ -169,8 +171,12 @@ pub struct Octree {
     root: (u32, u32),
     /// The root cell (a cube).
     cube: Aabb<f64>,
-    /// Leaf contents (input indices), each leaf's contiguous.
-    items: Vec<u32>,
+    /// Leaf contents (input indices), each leaf's contiguous, in chunks of
+    /// four, the last one filled up with copies of the leaf's last entry: a
+    /// copy is never new to the mailbox (its first lane has just been
+    /// stamped), so it drops out of the chunk's test by itself, and the walk
+    /// takes whole chunks without a short-chunk case.
+    items: Vec<[u32; 4]>,
     /// Per input object (the size a [`Mailbox`] needs).
     boxes: Vec<ObjectBox>,
 }
@@ -233,7 +239,7 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
     fn new(children: &[(usize, (u32, u32), Aabb<f64>)]) -> SplitNode<N, H> {
         const { assert!(N == 4 * H) };
         let mut n = SplitNode {
-            bounds: [[[[f64::INFINITY; 4]; 3], [[f64::NEG_INFINITY; 4]; 3]]; H],
+            bounds: [std::array::from_fn(|i| [if i < 3 { f64::INFINITY } else { f64::NEG_INFINITY }; 4]); H],
             index: [0; N],
             count: [0; N],
             octant: [0; N],
@@ -243,8 +249,8 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
         for (l, &(c, (index, count), b)) in children.iter().enumerate() {
             (n.index[l], n.count[l], n.octant[l], n.lane[c]) = (index, count, c as u8, l as u8);
             for k in 0..3 {
-                n.bounds[l / 4][0][k][l % 4] = b.min[k];
-                n.bounds[l / 4][1][k][l % 4] = b.max[k];
+                n.bounds[l / 4][k][l % 4] = b.min[k];
+                n.bounds[l / 4][3 + k][l % 4] = b.max[k];
             }
         }
         n
@@ -273,13 +279,14 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
     #[inline(always)]
     fn half_hit<L: Lanes<4, f64>>(&self, half: usize, r: &RayLanes<L>, t_max: L) -> (u32, L) {
         let b = &self.bounds[half];
-        let (nx, ny, nz) = (r.near[0], r.near[1], r.near[2]);
-        let x0 = (L::load(&b[nx][0]) - r.o[0]) * r.inv[0];
-        let y0 = (L::load(&b[ny][1]) - r.o[1]) * r.inv[1];
-        let z0 = (L::load(&b[nz][2]) - r.o[2]) * r.inv[2];
-        let x1 = (L::load(&b[1 - nx][0]) - r.o[0]) * r.inv[0];
-        let y1 = (L::load(&b[1 - ny][1]) - r.o[1]) * r.inv[1];
-        let z1 = (L::load(&b[1 - nz][2]) - r.o[2]) * r.inv[2];
+        // SAFETY: `r.planes` holds indices below 6 (`RayLanes::new`).
+        let [px0, py0, pz0, px1, py1, pz1] = r.planes;
+        let x0 = (L::load(unsafe { b.get_unchecked(px0) }) - r.o[0]) * r.inv[0];
+        let y0 = (L::load(unsafe { b.get_unchecked(py0) }) - r.o[1]) * r.inv[1];
+        let z0 = (L::load(unsafe { b.get_unchecked(pz0) }) - r.o[2]) * r.inv[2];
+        let x1 = (L::load(unsafe { b.get_unchecked(px1) }) - r.o[0]) * r.inv[0];
+        let y1 = (L::load(unsafe { b.get_unchecked(py1) }) - r.o[1]) * r.inv[1];
+        let z1 = (L::load(unsafe { b.get_unchecked(pz1) }) - r.o[2]) * r.inv[2];
         let near = x0.max(y0.max(z0.max(r.t_min)));
         let far = x1.min(y1.min(z1.min(t_max)));
         (near.le_mask(far), near)
@@ -414,7 +421,7 @@ impl Octree {
         };
         let make_leaf = |tree: &mut Octree, items: Vec<u32>| {
             let leaf = (tree.items.len() as u32, items.len() as u32);
-            tree.items.extend(items);
+            tree.items.extend(items.chunks(4).map(|c| std::array::from_fn(|j| c[j.min(c.len() - 1)])));
             (leaf, content)
         };
         if items.len() <= max || depth >= MAX_DEPTH {
@@ -572,14 +579,16 @@ impl Octree {
                 // not the ray crosses its box: the test over
                 // `(t_min, t_max)` fails again in any later leaf, as
                 // `t_max` only shrinks.
-                let entries = &self.items[index as usize..(index + count) as usize];
-                for chunk in entries.chunks(4) {
-                    // A short last chunk repeats its last entry, masked off.
-                    let mut lanes = [chunk[chunk.len() - 1]; 4];
-                    lanes[..chunk.len()].copy_from_slice(chunk);
+                // SAFETY: `fill` stores a leaf's `count` entries from its
+                // `index`, in whole chunks.
+                let chunks =
+                    unsafe { self.items.get_unchecked(index as usize..(index + count.div_ceil(4)) as usize) };
+                for &lanes in chunks {
                     let mut new = 0;
-                    for (j, &i) in chunk.iter().enumerate() {
-                        let stamp = &mut stamps[i as usize];
+                    for (j, &i) in lanes.iter().enumerate() {
+                        // SAFETY: `fill` lists only indices of `boxes`, and
+                        // `begin` made `stamps` at least as long.
+                        let stamp = unsafe { stamps.get_unchecked_mut(i as usize) };
                         if *stamp != current {
                             *stamp = current;
                             new |= 1 << j;
@@ -633,8 +642,8 @@ mod tests {
                     assert_eq!(self.lane[c] as usize, l);
                     let b = &self.bounds[l / 4];
                     let content = Aabb {
-                        min: std::array::from_fn(|k| b[0][k][l % 4]),
-                        max: std::array::from_fn(|k| b[1][k][l % 4]),
+                        min: std::array::from_fn(|k| b[k][l % 4]),
+                        max: std::array::from_fn(|k| b[3 + k][l % 4]),
                     };
                     (c, (self.index[l], self.count[l]), content)
                 })

@@ -95,10 +95,8 @@ type Oct = SplitNode<8, 2>;
 /// not per leaf entry: an object straddling many leaves would otherwise
 /// multiply it. Tested before the object itself, it spares the exact test
 /// (a division and a square root for a sphere) for most objects of a leaf
-/// the ray passes beside. One cache line each (the test loads four of
-/// them from anywhere in the array).
+/// the ray passes beside.
 #[derive(Clone, Debug, PartialEq)]
-#[repr(C, align(64))]
 struct ObjectBox {
     planes: [f64; 6],
 }
@@ -109,25 +107,6 @@ impl ObjectBox {
     }
 }
 
-/// Plane `3 side + axis` (below 6) that `ray` enters (`i` = axis) or leaves
-/// (`i` = 3 + axis) a box through.
-fn plane_index(ray: &BoxRay<f64>, i: usize) -> usize {
-    let (k, far) = (i % 3, i / 3);
-    3 * ((ray.neg[k] & 1) ^ far) + k
-}
-
-/// Plane `3 side + axis` of `planes` (six planes of `T`) at byte offset
-/// `offset`.
-///
-/// # Safety
-///
-/// `offset` is `size_of::<T>()` times an index below 6.
-#[inline(always)]
-unsafe fn plane_at<T>(planes: &[T; 6], offset: usize) -> &T {
-    // SAFETY: within `planes` (the caller's promise), aligned as `T`.
-    unsafe { &*(planes.as_ptr() as *const u8).add(offset).cast::<T>() }
-}
-
 /// The per-ray data of the box tests, in lanes: the ray's own inverse
 /// direction (infinite components included), with the scalar slab test's
 /// operations in its order, so that the NaN of `0 * inf` (an origin on a
@@ -135,12 +114,11 @@ unsafe fn plane_at<T>(planes: &[T; 6], offset: usize) -> &T {
 struct RayLanes<L> {
     o: [L; 3],
     inv: [L; 3],
-    /// The planes the ray enters (`[k]`, axis `k`) and leaves (`[3 + k]`)
-    /// through, as byte offsets of plane `3 side + axis` in a half of
-    /// [`SplitNode::bounds`] and in [`ObjectBox::planes`], worked out once
-    /// per ray rather than at every box.
-    node_planes: [usize; 6],
-    box_planes: [usize; 6],
+    /// The planes the ray enters (`planes[k]`, axis `k`) and leaves
+    /// (`planes[3 + k]`) through, as indices `3 side + axis` of
+    /// [`SplitNode::bounds`] and [`ObjectBox::planes`] (all below 6), worked
+    /// out once per ray rather than at every box.
+    planes: [usize; 6],
     t_min: L,
 }
 
@@ -150,8 +128,10 @@ impl<L: Lanes<4, f64>> RayLanes<L> {
         RayLanes {
             o: ray.o.map(L::splat),
             inv: ray.inv_d.map(L::splat),
-            node_planes: std::array::from_fn(|i| size_of::<[f64; 4]>() * plane_index(ray, i)),
-            box_planes: std::array::from_fn(|i| size_of::<f64>() * plane_index(ray, i)),
+            planes: std::array::from_fn(|i| {
+                let (k, far) = (i % 3, i / 3);
+                3 * ((ray.neg[k] & 1) ^ far) + k
+            }),
             t_min: L::splat(t_min),
         }
     }
@@ -162,8 +142,11 @@ impl<L: Lanes<4, f64>> RayLanes<L> {
     /// bit `j` set where the ray may cross `boxes[j]` in `(t_min, t_max)`.
     #[inline(always)]
     fn crosses(&self, boxes: [&ObjectBox; 4], t_max: f64) -> u32 {
-        // SAFETY: `box_planes` holds offsets of planes (`RayLanes::new`).
-        let plane = |i: usize| L::load(&boxes.map(|b| unsafe { *plane_at(&b.planes, self.box_planes[i]) }));
+        // SAFETY: `planes` holds indices below 6 (`RayLanes::new`).
+        let plane = |i: usize| {
+            let p = unsafe { *self.planes.get_unchecked(i) };
+            L::load(&boxes.map(|b| unsafe { *b.planes.get_unchecked(p) }))
+        };
         let x0 = (plane(0) - self.o[0]) * self.inv[0];
         let x1 = (plane(3) - self.o[0]) * self.inv[0];
         let y0 = (plane(1) - self.o[1]) * self.inv[1];
@@ -296,14 +279,14 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
     #[inline(always)]
     fn half_hit<L: Lanes<4, f64>>(&self, half: usize, r: &RayLanes<L>, t_max: L) -> (u32, L) {
         let b = &self.bounds[half];
-        // SAFETY: `r.node_planes` holds offsets of planes (`RayLanes::new`).
-        let [px0, py0, pz0, px1, py1, pz1] = r.node_planes.map(|p| unsafe { plane_at(b, p) });
-        let x0 = (L::load(px0) - r.o[0]) * r.inv[0];
-        let y0 = (L::load(py0) - r.o[1]) * r.inv[1];
-        let z0 = (L::load(pz0) - r.o[2]) * r.inv[2];
-        let x1 = (L::load(px1) - r.o[0]) * r.inv[0];
-        let y1 = (L::load(py1) - r.o[1]) * r.inv[1];
-        let z1 = (L::load(pz1) - r.o[2]) * r.inv[2];
+        // SAFETY: `r.planes` holds indices below 6 (`RayLanes::new`).
+        let [px0, py0, pz0, px1, py1, pz1] = r.planes;
+        let x0 = (L::load(unsafe { b.get_unchecked(px0) }) - r.o[0]) * r.inv[0];
+        let y0 = (L::load(unsafe { b.get_unchecked(py0) }) - r.o[1]) * r.inv[1];
+        let z0 = (L::load(unsafe { b.get_unchecked(pz0) }) - r.o[2]) * r.inv[2];
+        let x1 = (L::load(unsafe { b.get_unchecked(px1) }) - r.o[0]) * r.inv[0];
+        let y1 = (L::load(unsafe { b.get_unchecked(py1) }) - r.o[1]) * r.inv[1];
+        let z1 = (L::load(unsafe { b.get_unchecked(pz1) }) - r.o[2]) * r.inv[2];
         let near = x0.max(y0.max(z0.max(r.t_min)));
         let far = x1.min(y1.min(z1.min(t_max)));
         (near.le_mask(far), near)

@@ -1029,9 +1029,19 @@ impl World {
     /// the geometric normal and `t`).
     #[inline]
     pub fn hit_frame(&self, ray: &Ray, hit: &Hit) -> HitFrame {
-        let leaf = &self.leaves[hit.leaf as usize];
+        self.frames(&self.leaves[hit.leaf as usize], ray, hit).1
+    }
+
+    /// The hit's point in `leaf`'s object space (where textures and bumps
+    /// are evaluated) and its [`HitFrame`] in world space.
+    #[inline(always)]
+    fn frames(&self, leaf: &Leaf, ray: &Ray, hit: &Hit) -> (DVec3, HitFrame) {
         let (o, d) = Self::local(leaf, ray);
         let max_abs = |v: DVec3| v.abs().max_element();
+        // Self-intersection offset: proportional to the magnitude of the
+        // coordinates the hit was computed in (and, for primitives without
+        // an exact refinement, to the distance travelled), carried to world
+        // space by the transform's norm; never one fixed epsilon.
         let (p_obj, n_obj, eps_obj) = match leaf.geom {
             // One fetch of the triangle for both (and no dispatch).
             Geom::Mesh(m) => {
@@ -1062,7 +1072,8 @@ impl World {
         if hit.flip {
             n = -n;
         }
-        HitFrame { p, n, eps: eps.max(1e-300) }
+        // A floor for hits at the coordinate origin, where magnitude is 0.
+        (p_obj, HitFrame { p, n, eps: eps.max(1e-300) })
     }
 
     /// Point, normal, offset and material of a hit.
@@ -1076,35 +1087,7 @@ impl World {
     #[inline]
     pub fn surface_with(&self, ray: &Ray, hit: &Hit, no_skip: bool) -> Surface {
         let leaf = &self.leaves[hit.leaf as usize];
-        let (o, d) = Self::local(leaf, ray);
-        let p_obj = leaf.geom.refine(&self.meshes, o + hit.t * d, hit.sub);
-        let n_obj = leaf.geom.normal(&self.meshes, p_obj, hit.sub);
-        let max_abs = |v: DVec3| v.abs().max_element();
-        // Self-intersection offset: proportional to the magnitude of the
-        // coordinates the hit was computed in (and, for primitives without
-        // an exact refinement, to the distance travelled), carried to world
-        // space by the transform's norm; never one fixed epsilon.
-        let mut eps_obj = leaf.geom.eps() * max_abs(p_obj);
-        if matches!(leaf.geom, Geom::Quadric { .. }) {
-            eps_obj += super::geometry::EPS_F64 * (hit.t.abs() * max_abs(d) + max_abs(o));
-        }
-        let (p, n, eps) = match &leaf.xf {
-            Some(xf) => {
-                let p = xf.point_to_world(p_obj);
-                (p, xf.normal_to_world(n_obj), eps_obj * xf.scale + super::geometry::EPS_F64 * max_abs(p))
-            }
-            None => (p_obj, n_obj, eps_obj),
-        };
-        let mut n = n.normalize();
-        if !n.is_finite() {
-            // A degenerate gradient (the apex of a cone): face the ray.
-            n = -ray.d;
-        }
-        if hit.flip {
-            n = -n;
-        }
-        // A floor for hits at the coordinate origin, where magnitude is 0.
-        let eps = eps.max(1e-300);
+        let (p_obj, HitFrame { p, n, eps }) = self.frames(leaf, ray, hit);
         let m = &self.materials[leaf.material as usize];
         let color = match m.texture {
             // black_box: the identity texture ignores (u, v), which must

@@ -630,9 +630,18 @@ fn run_ours(config: &Config, spec: &SceneSpec, scene: &Path, dir: &Path) -> Resu
     Ok(Curve { renderer: Renderer::Ours, points, reference_wall })
 }
 
-/// Renders every budget `config.repeats` times with `render(budget, index)`
-/// (the image, wall and trace seconds): median times, and the error of the
-/// first image against `reference`.
+/// A point whose first trace takes less than this is run
+/// [`SHORT_TRACE_REPEATS`] times `config.repeats`: traces of a few
+/// milliseconds on two threads moved by 20-40% between runs of one binary
+/// (other virtual machines on the host), more than a median of 5 holds
+/// still. The same rule for both renderers.
+const SHORT_TRACE_SECONDS: f64 = 0.02;
+const SHORT_TRACE_REPEATS: usize = 3;
+
+/// Renders every budget `config.repeats` times (three times as often when
+/// its trace is short, [`SHORT_TRACE_SECONDS`]) with `render(budget,
+/// index)` (the image, wall and trace seconds): median times, and the
+/// error of the first image against `reference`.
 fn measure_budgets(
     config: &Config,
     knob: Knob,
@@ -642,8 +651,13 @@ fn measure_budgets(
 ) -> Result<Vec<Measured>, String> {
     let mut points = Vec::new();
     for (k, &budget) in budgets.iter().enumerate() {
-        let mut runs = Vec::new();
-        for _ in 0..config.repeats {
+        let mut runs = vec![render(budget, k)?];
+        let repeats = if runs[0].2 < SHORT_TRACE_SECONDS {
+            config.repeats * SHORT_TRACE_REPEATS
+        } else {
+            config.repeats
+        };
+        while runs.len() < repeats {
             runs.push(render(budget, k)?);
         }
         let (rmse, p99) = errors(&runs[0].0, reference)?;
@@ -970,7 +984,7 @@ fn section_text(report: &Report, results: &[SceneResult]) -> String {
     let _ = writeln!(
         s,
         "Run on {}: {}, {} cores, both renderers on {} threads; load average {} at the start and {} at the end \
-         (`/proc/loadavg`: 1, 5, 15 minutes); {} x {} pixels; the median of {} runs per point; {:.1} minutes in all. \
+         (`/proc/loadavg`: 1, 5, 15 minutes); {} x {} pixels; the median of {} runs per point ({} where the first trace took under {} ms, on both renderers); {:.1} minutes in all. \
          POV-Ray: {}.\n",
         report.date,
         report.cpu,
@@ -981,6 +995,8 @@ fn section_text(report: &Report, results: &[SceneResult]) -> String {
         report.width,
         report.height,
         report.repeats,
+        report.repeats * SHORT_TRACE_REPEATS,
+        SHORT_TRACE_SECONDS * 1e3,
         report.minutes,
         report.povray_version
     );

@@ -606,25 +606,27 @@ fn anti_aliasing_ramps_an_edge_over_one_pixel() {
     let scene = edge_scene();
     let off = render_aa(&scene, 1, false, AaMode::Full, None).image;
     assert_eq!((off.get(9, 5)[0], off.get(10, 5)[0]), (0.0, 1.0), "without AA the edge is a step");
-    // 4 x 4 regular samples in column 10 at x = 10.125, 10.375, ...: three of
-    // four columns of samples lie right of 10.3.
+    // The 16 points of the 4 x 4 pattern (a lattice: docs/renderer.md) lie
+    // in columns of their own, at x = 10 + (k + 1/2) / 16 in column 10: 11
+    // of them right of 10.3, so the pixel is 11/16 = 0.6875 (it is 0.7
+    // covered; a 4 x 4 grid of strata would give 0.75).
     let full = render_aa(&scene, 4, false, AaMode::Full, None);
     for y in 0..16 {
         assert_eq!(
             [full.image.get(9, y)[0], full.image.get(10, y)[0], full.image.get(11, y)[0]],
-            [0.0, 0.75, 1.0]
+            [0.0, 0.6875, 1.0]
         );
     }
     assert_eq!(full.stats.rays.primary, 16 * 16 * 16);
-    // Adaptive: the same image. The probes (strata (1, 1) and (3, 3), at
-    // x = 10.375 and 10.875 in column 10) agree within every pixel and
-    // differ between columns 9 and 10 only, so those two columns are
-    // refined: two probes per pixel, then the other 14 strata
-    // for each of 32 pixels.
+    // Adaptive: the same image. The probes (points 3 and 11, at x = 10.219
+    // and 10.719 in column 10) lie on both sides of the edge, so column 10
+    // is refined, and columns 9 and 11, whose probes differ from one of
+    // column 10's: two probes per pixel, then the other 14 points for each
+    // of 48 pixels.
     let adaptive = render_aa(&scene, 4, false, AaMode::Adaptive, None);
     assert_eq!(adaptive.image, full.image);
-    assert_eq!(adaptive.stats.refined_pixels, 32);
-    assert_eq!(adaptive.stats.rays.primary, 16 * 16 * 2 + 32 * 14);
+    assert_eq!(adaptive.stats.refined_pixels, 48);
+    assert_eq!(adaptive.stats.rays.primary, 16 * 16 * 2 + 48 * 14);
 }
 
 /// A white strip `x in [x0, x1] / 16` (inside pixel column 10) on black.
@@ -634,22 +636,23 @@ fn strip_scene(x0: f64, x1: f64) -> Scene {
     parse(&scene_text(vp, 1.0, &[], &format!("3   0 0 1 1   1 0 0 0   0 0 0   1 1 1   {x0} {x1} -10 10 0\n")))
 }
 
-/// A strip that misses the corner strata of its pixel (x = 10.125 and
-/// 10.875 with 4 x 4 strata) is found, as one probe (x = 10.375) lies on it
-/// and the other (x = 10.875) does not.
+/// A strip narrower than a quarter of its pixel, off the pixel's centre,
+/// is found: one probe (x = 10.719 with 4 x 4 samples) lies on it and the
+/// other (x = 10.219) does not.
 #[test]
 fn adaptive_anti_aliasing_refines_a_feature_between_a_pixels_corners() {
     use scenetool::render::AaMode;
-    let scene = strip_scene(10.3, 10.7);
+    let scene = strip_scene(10.65, 10.8);
     let full = render_aa(&scene, 4, false, AaMode::Full, None);
-    // Two of the four columns of strata (x = 10.375, 10.625) are white.
-    assert!((0..16).all(|y| full.image.get(10, y)[0] == 0.5));
+    // Three of the 16 points (x = 10 + 10.5/16, 11.5/16, 12.5/16) are white.
+    assert!((0..16).all(|y| full.image.get(10, y)[0] == 0.1875));
     let adaptive = render_aa(&scene, 4, false, AaMode::Adaptive, None);
     assert_eq!(adaptive.image, full.image);
     // Column 10's probes differ from each other and from its neighbours'.
     assert_eq!(adaptive.stats.refined_pixels, 3 * 16);
-    // Odd n: the probes are strata (1, 1) and (3, 3) of 5 x 5 (x = 10.3 on
-    // the strip [10.2, 10.6], x = 10.7 off it), reused when refining.
+    // Odd n: the probes are points 8 and 17 of the 25 (x = 10.34 on the
+    // strip [10.2, 10.6], x = 10.7 off it), reused when refining; 10 of the
+    // 25 points lie on the strip.
     let scene = strip_scene(10.2, 10.6);
     let odd_full = render_aa(&scene, 5, false, AaMode::Full, None);
     let odd = render_aa(&scene, 5, false, AaMode::Adaptive, None);

@@ -271,29 +271,32 @@ fn depth_of_field_under_a_tenth_of_a_pixel() {
 
 #[test]
 fn blurred_reflection_narrower_than_a_pixel() {
-    // Regular 4 x 4 strata reach 1.73 half-widths off the axis: off this
-    // convex mirror, within ceil(1.73) = 2 px (docs/renderer.md).
+    // The 16 regular samples reach sqrt(log2(32)) = 2.24 half-widths off
+    // the axis: off this convex mirror, within ceil(2.24) = 3 px
+    // (docs/renderer.md).
     let scene = load("blurred-reflection");
-    approximation(&scene, "blurred reflection", 160, 2);
+    approximation(&scene, "blurred reflection", 160, 3);
+    // A lobe wide enough to blur beyond that radius: kept by the plan, and
+    // the bound check rejects the sharp image in its place.
     let mut wide = scene.clone();
-    wide.objects[1].attributes.gloss = Some(300.0);
+    wide.objects[1].attributes.gloss = Some(30.0);
     let blurred = go(&wide, 160, false);
     assert!(item(&blurred, "blurred reflection").runs);
     wide.effects.blurred_reflection = false;
-    assert!(within_local_contrast(&go(&wide, 160, false).image, &blurred.image, 2).is_err());
+    assert!(within_local_contrast(&go(&wide, 160, false).image, &blurred.image, 3).is_err());
 }
 
 #[test]
 fn blurred_refraction_narrower_than_a_pixel() {
-    // Through glass of index 1.5: ceil(1.73 * 1.5) = 3 px.
+    // Through glass of index 1.5: ceil(2.24 * 1.5) = 4 px.
     let scene = load("blurred-refraction");
-    approximation(&scene, "blurred refraction", 160, 3);
+    approximation(&scene, "blurred refraction", 160, 4);
     let mut wide = scene.clone();
     wide.objects[1].attributes.gloss = Some(300.0);
     let blurred = go(&wide, 160, false);
     assert!(item(&blurred, "blurred refraction").runs);
     wide.effects.blurred_refraction = false;
-    assert!(within_local_contrast(&go(&wide, 160, false).image, &blurred.image, 3).is_err());
+    assert!(within_local_contrast(&go(&wide, 160, false).image, &blurred.image, 4).is_err());
 }
 
 // ---------------------------------------------------------------------------

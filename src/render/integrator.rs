@@ -122,16 +122,16 @@ struct Shading {
 pub struct Tracer<'w> {
     pub world: &'w World,
     pub max_depth: u32,
-    /// Soft shadows: samples per axis on each light's disk, and jitter.
-    pub soft_shadows: Option<(u32, bool)>,
+    /// Soft shadows: the pattern of each light's disk, and jitter.
+    pub soft_shadows: Option<(super::sampling::Lattice, bool)>,
     /// The streams of soft shadows and glossy lobes: the render's seed
     /// (see [`super::sampling`]) `^ 0x005e_ed0f_9a7e`.
     pub streams: super::sampling::SeedStreams,
     /// Blurred reflection / refraction: `Some(jitter)` when on.
     pub blur_reflection: Option<bool>,
     pub blur_refraction: Option<bool>,
-    /// Glossy samples per axis at the first blurred bounce of a path.
-    pub gloss_per_axis: u32,
+    /// The pattern of glossy samples at the first blurred bounce of a path.
+    pub gloss: super::sampling::Lattice,
     /// `--no-skip`: trace what the skips avoid (see [`super::plan`]) and
     /// weight it by its zero coefficient. That work draws from a copy of
     /// the sample's random stream, so the samples that count draw the same
@@ -221,9 +221,9 @@ impl Tracer<'_> {
             }
             let nsl = ns.dot(l);
             let vis = match self.soft_shadows {
-                Some((m, jitter)) if light.radius > 0.0 || self.no_skip => {
+                Some((pattern, jitter)) if light.radius > 0.0 || self.no_skip => {
                     let from = Shading { leaf: hit.leaf, front, n, origin: shadow_origin };
-                    self.area_visibility(index, light, (m, jitter), &from, to, l, scratch, counters)
+                    self.area_visibility(index, light, (pattern, jitter), &from, to, l, scratch, counters)
                 }
                 _ => {
                     // The ray ends `|shadow_origin - s.p|` from the light,
@@ -302,7 +302,7 @@ impl Tracer<'_> {
 
     /// The visibility of light `index`'s disk from `from` (`to` and `l`:
     /// the offset and direction from the hit to the light's centre): the
-    /// mean over `m x m` strata. Kept out of [`Tracer::trace`] (it is called
+    /// mean over the points of `pattern`. Kept out of [`Tracer::trace`] (it is called
     /// once per light and hit for all its samples), so that the hard-shadow
     /// path's registers and frame do not pay for it.
     #[allow(clippy::too_many_arguments)]
@@ -311,7 +311,7 @@ impl Tracer<'_> {
         &self,
         index: usize,
         light: &PointLight,
-        (m, jitter): (u32, bool),
+        (pattern, jitter): (super::sampling::Lattice, bool),
         from: &Shading,
         to: DVec3,
         l: DVec3,
@@ -320,42 +320,41 @@ impl Tracer<'_> {
     ) -> f64 {
         let w = self.world;
         let shadow_origin = from.origin;
-        // The light's disk facing the point, sampled m x m (a point when
-        // --no-skip samples a light of radius 0).
+        // The light's disk facing the point, sampled by the pattern (a
+        // point when --no-skip samples a light of radius 0).
         let kept_stream = (light.radius == 0.0).then(|| scratch.rng.clone());
         let from_centre = (light.position - shadow_origin).length();
         let blockers = w.light_blockers(index, shadow_origin, from_centre, light.radius);
         let own = blockers.and_then(|_| w.own_blocker(from.leaf, from.front, from.n.dot(to) - light.radius));
         let (a, b) = super::sampling::basis(l);
+        let shift = super::sampling::shift(jitter, &mut scratch.rng);
         let mut sum = 0.0;
-        for sb in 0..m {
-            for sa in 0..m {
-                let (u1, u2) = super::sampling::stratum(sa, sb, m, jitter, &mut scratch.rng);
-                let (x, y) = super::sampling::concentric_disk(u1, u2);
-                let target = light.position + light.radius * (x * a + y * b);
-                let to = target - shadow_origin;
-                let len = to.length();
-                counters.shadow += 1;
-                let ray = Ray::new(shadow_origin, to / len);
-                sum += match &blockers {
-                    Some(b) => w.transmission_among(b, own, &ray, len, scratch),
-                    None => w.transmission(&ray, len, scratch),
-                };
-            }
+        for k in 0..pattern.count() {
+            let (u1, u2) = pattern.point(k, shift);
+            let (x, y) = super::sampling::concentric_disk(u1, u2);
+            let target = light.position + light.radius * (x * a + y * b);
+            let to = target - shadow_origin;
+            let len = to.length();
+            counters.shadow += 1;
+            let ray = Ray::new(shadow_origin, to / len);
+            sum += match &blockers {
+                Some(b) => w.transmission_among(b, own, &ray, len, scratch),
+                None => w.transmission(&ray, len, scratch),
+            };
         }
         if let Some(rng) = kept_stream {
             scratch.rng = rng;
         }
-        sum / (m * m) as f64
+        sum / pattern.count() as f64
     }
 
     /// The mean colour along `axis` (`lobe = None`) or over the Phong lobe
     /// `cos^g` around it; `side` is +1 when the rays leave on the side of the
     /// facing normal `n` (reflection), -1 when they pass through. The first
-    /// blurred bounce of a path takes `m x m` stratified samples (centres, or
-    /// jittered); bounces inside that fan take one each (the lobe axis, or
-    /// one jittered direction), so the ray tree does not grow as `m²` per
-    /// bounce. A sampled direction on the wrong side of the surface is
+    /// blurred bounce of a path takes the samples of the gloss pattern
+    /// (regular, or shifted at random); bounces inside that fan take one each
+    /// (the lobe axis, or one jittered direction), so the ray tree does not
+    /// grow as a power of the sample count per bounce. A sampled direction on the wrong side of the surface is
     /// mirrored back across the tangent plane rather than dropped, so the
     /// lobe's energy is kept (no darkening near grazing angles). Returns the
     /// mean and the number of rays traced.
@@ -401,31 +400,31 @@ impl Tracer<'_> {
         scratch: &mut Scratch,
         counters: &mut Counters,
     ) -> (DVec3, u64) {
-        let m = if scratch.fanned { 1 } else { self.gloss_per_axis.max(1) };
+        let pattern = if scratch.fanned { super::sampling::Lattice::new(1) } else { self.gloss };
+        let count = pattern.count();
         let was = scratch.fanned;
         scratch.fanned = true;
         let (a, b) = super::sampling::basis(axis);
+        let shift = super::sampling::shift(jitter, &mut scratch.rng);
         let mut sum = DVec3::ZERO;
-        for sb in 0..m {
-            for sa in 0..m {
-                let dir = if m == 1 && !jitter {
-                    axis
-                } else {
-                    let (u1, u2) = super::sampling::stratum(sa, sb, m, jitter, &mut scratch.rng);
-                    let cos = u1.powf(1.0 / (g + 1.0));
-                    let sin = (1.0 - cos * cos).max(0.0).sqrt();
-                    let phi = std::f64::consts::TAU * u2;
-                    let mut d = cos * axis + sin * (phi.cos() * a + phi.sin() * b);
-                    if d.dot(n) * side < 0.0 {
-                        d -= 2.0 * d.dot(n) * n;
-                    }
-                    d.normalize()
-                };
-                sum += self.trace(&spawn(s.p, n, s.eps, dir), depth + 1, weight, scratch, counters);
-            }
+        for k in 0..count {
+            let dir = if count == 1 && !jitter {
+                axis
+            } else {
+                let (u1, u2) = pattern.point(k, shift);
+                let cos = u1.powf(1.0 / (g + 1.0));
+                let sin = (1.0 - cos * cos).max(0.0).sqrt();
+                let phi = std::f64::consts::TAU * u2;
+                let mut d = cos * axis + sin * (phi.cos() * a + phi.sin() * b);
+                if d.dot(n) * side < 0.0 {
+                    d -= 2.0 * d.dot(n) * n;
+                }
+                d.normalize()
+            };
+            sum += self.trace(&spawn(s.p, n, s.eps, dir), depth + 1, weight, scratch, counters);
         }
         scratch.fanned = was;
-        (sum / (m * m) as f64, (m * m) as u64)
+        (sum / count as f64, count as u64)
     }
 }
 

@@ -73,8 +73,7 @@ pub struct RenderSettings {
     /// Blurred reflection and refraction: `Some(jitter)` when on.
     pub blurred_reflection: Option<bool>,
     pub blurred_refraction: Option<bool>,
-    /// Glossy samples at the first blurred bounce of a path (rounded up to a
-    /// square).
+    /// Glossy samples at the first blurred bounce of a path.
     pub gloss_samples: u32,
     pub accel: Accel,
     /// Turn off every skip of the render plan (`render --no-skip`, hidden):
@@ -91,7 +90,7 @@ pub struct RenderSettings {
 /// visibility is the mean over samples on its disk facing the point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SoftShadows {
-    /// Shadow rays per light (rounded up to a square, `m x m` strata).
+    /// Shadow rays per light (the points of a [`sampling::Lattice`]).
     pub samples: u32,
     pub jitter: bool,
 }
@@ -103,7 +102,7 @@ pub struct DepthOfField {
     pub lens_diameter: f64,
     /// Distance of the plane in focus beyond the view plane.
     pub focus_distance: f64,
-    /// Lens samples per pixel sample (rounded up to a square).
+    /// Lens samples per pixel sample (the points of a [`sampling::Lattice`]).
     pub samples: u32,
     pub jitter: bool,
 }
@@ -119,9 +118,11 @@ impl DepthOfField {
 /// How pixels are sampled.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AntiAliasing {
-    /// n for n x n samples per pixel; 1 = one sample at the pixel centre.
+    /// n for n x n (n²) samples per pixel, the points of a
+    /// [`sampling::Lattice`]; 1 = one sample at the pixel centre.
     pub samples: u32,
-    /// One uniformly random point per stratum instead of its centre.
+    /// The pixel's pattern shifted by one uniformly random offset (on the
+    /// torus) instead of the regular pattern.
     pub jitter: bool,
     pub mode: AaMode,
     /// Adaptive mode: a pixel is refined to all n x n samples only when one
@@ -438,11 +439,11 @@ pub fn trace_image(
     let tracer = integrator::Tracer {
         world,
         max_depth: settings.max_depth,
-        soft_shadows: settings.soft_shadows.map(|s| (sampling::per_axis(s.samples), s.jitter)),
+        soft_shadows: settings.soft_shadows.map(|s| (sampling::Lattice::new(s.samples), s.jitter)),
         streams: sampling::SeedStreams::new(settings.seed ^ 0x005e_ed0f_9a7e),
         blur_reflection: settings.blurred_reflection,
         blur_refraction: settings.blurred_refraction,
-        gloss_per_axis: sampling::per_axis(settings.gloss_samples),
+        gloss: sampling::Lattice::new(settings.gloss_samples),
         no_skip: settings.no_skip,
     };
     let camera = world.camera;
@@ -457,7 +458,7 @@ pub fn trace_image(
     let vp = &world.viewport;
     let dof = settings.depth_of_field.filter(|d| d.lens_diameter > 0.0 || settings.no_skip).map(|d| {
         let ez = vp.eye_vcs.z;
-        (d, 1.0 + d.focus_distance / ez.abs(), sampling::per_axis(d.samples))
+        (d, 1.0 + d.focus_distance / ez.abs(), sampling::Lattice::new(d.samples))
     });
     let basis = vp.basis();
     // One pixel sample (window point s, t): a pinhole ray, or the mean over
@@ -465,29 +466,22 @@ pub fn trace_image(
     let sample_window =
         |s: f64, t: f64, pixel: u64, sample: u64, scratch: &mut world::Scratch, counters: &mut Counters| {
             let pinhole = camera.ray(s, t);
-            let Some((d, t_focus, m)) = dof else {
+            let Some((d, t_focus, lens)) = dof else {
                 return tracer.primary(&pinhole, pixel, sample, scratch, counters);
             };
             let Some(b) = basis else { return tracer.primary(&pinhole, pixel, sample, scratch, counters) };
             let focus = camera.eye + t_focus * (camera.window_point(s, t) - camera.eye);
-            let mut lens_rng = lens_streams.pixel(pixel).sample(sample);
+            let shift = sampling::shift(d.jitter, &mut lens_streams.pixel(pixel).sample(sample));
             let mut sum = glam::DVec3::ZERO;
-            for lb in 0..m {
-                for la in 0..m {
-                    let (u1, u2) = sampling::stratum(la, lb, m, d.jitter, &mut lens_rng);
-                    let (x, y) = sampling::concentric_disk(u1, u2);
-                    let origin = camera.eye + 0.5 * d.lens_diameter * (x * b.u + y * b.v);
-                    let ray = ray::Ray::new(origin, (focus - origin).normalize());
-                    sum += tracer.primary(
-                        &ray,
-                        pixel,
-                        sample * (m * m) as u64 + (lb * m + la) as u64,
-                        scratch,
-                        counters,
-                    );
-                }
+            for k in 0..lens.count() {
+                let (u1, u2) = lens.point(k, shift);
+                let (x, y) = sampling::concentric_disk(u1, u2);
+                let origin = camera.eye + 0.5 * d.lens_diameter * (x * b.u + y * b.v);
+                let ray = ray::Ray::new(origin, (focus - origin).normalize());
+                let index = sample * lens.count() as u64 + k as u64;
+                sum += tracer.primary(&ray, pixel, index, scratch, counters);
             }
-            sum / (m * m) as f64
+            sum / lens.count() as f64
         };
     let pixel_index = |i: u32, j: u32| j as u64 * w as u64 + i as u64;
     // The sample at the centre of pixel (i, j), with sample index `index`.
@@ -496,25 +490,19 @@ pub fn trace_image(
             let (s, t) = ((i as f64 + 0.5) / w as f64, (j as f64 + 0.5) / h as f64);
             sample_window(s, t, pixel_index(i, j), index, scratch, counters)
         };
-    // Sample of stratum (a, b) of pixel (i, j) (whose streams are
-    // `streams`): its centre, or one random point in it.
-    let stratum_sample = |i: u32,
-                          j: u32,
-                          streams: sampling::PixelStreams,
-                          (a, b): (u32, u32),
-                          scratch: &mut world::Scratch,
-                          counters: &mut Counters| {
-        let pixel = pixel_index(i, j);
-        let (da, db) = if aa.jitter {
-            let mut rng = streams.sample((b * n + a) as u64);
-            (rng.next_f64(), rng.next_f64())
-        } else {
-            (0.5, 0.5)
+    // A pixel's pattern: the n² points of a lattice (see
+    // `sampling::Lattice`), with jitter shifted by one random offset per
+    // pixel.
+    let pattern = sampling::Lattice::new(n * n);
+    let pixel_shift =
+        |i: u32, j: u32| sampling::shift(aa.jitter, &mut aa_streams.pixel(pixel_index(i, j)).sample(0));
+    // Sample `k` of pixel (i, j) (whose pattern is shifted by `shift`).
+    let pattern_sample =
+        |i: u32, j: u32, shift: (f64, f64), k: u32, scratch: &mut world::Scratch, counters: &mut Counters| {
+            let (da, db) = pattern.point(k, shift);
+            let (s, t) = ((i as f64 + da) / w as f64, (j as f64 + db) / h as f64);
+            sample_window(s, t, pixel_index(i, j), k as u64, scratch, counters)
         };
-        let s = (i as f64 + (a as f64 + da) / n as f64) / w as f64;
-        let t = (j as f64 + (b as f64 + db) / n as f64) / h as f64;
-        sample_window(s, t, pixel, (b * n + a) as u64, scratch, counters)
-    };
     let finish = |c: glam::DVec3, counters: &mut Counters| {
         let v = [c.x as f32, c.y as f32, c.z as f32];
         if v.iter().all(|x| x.is_finite()) {
@@ -530,51 +518,35 @@ pub fn trace_image(
         });
         return (image, counters, start.elapsed());
     }
-    // The probes, a pixel's first two samples, are two of its strata, so a
-    // refined pixel reuses them: with jitter two distinct strata drawn per
-    // pixel (each uniform in the pixel), with regular strata the two on the
-    // diagonal at a quarter and three quarters of the pixel. Two samples
-    // half a pixel apart disagree on a texture or a scatter of objects
-    // finer than the pixel, which one probe and its neighbours (all seeing
-    // the same phase of the pattern) do not show; and their mean is a
-    // better estimate of a flat pixel than one sample.
-    let probe_strata = |streams: sampling::PixelStreams| -> [(u32, u32); 2] {
-        if aa.jitter {
-            let cells = (n * n) as u64;
-            let mut rng = streams.sample(cells);
-            let first = rng.next_u64() % cells;
-            let second = (first + 1 + rng.next_u64() % (cells - 1)) % cells;
-            [first, second].map(|k| ((k % n as u64) as u32, (k / n as u64) as u32))
-        } else {
-            let (near, far) = (n / 4, (3 * n) / 4);
-            [(near, near), (far, far)]
-        }
-    };
+    // The probes, a pixel's first two samples, are two points of its
+    // pattern, so a refined pixel reuses them: the two nearest the diagonal's
+    // quarter and three-quarter points (with jitter, shifted with the rest,
+    // so each is uniform in the pixel). Two samples half a pixel apart
+    // disagree on a texture or a scatter of objects finer than the pixel,
+    // which one probe and its neighbours (all seeing the same phase of the
+    // pattern) do not show; and their mean is a better estimate of a flat
+    // pixel than one sample.
+    let probed = sampling::probe_points(pattern);
     let probe = |i: u32, j: u32, scratch: &mut world::Scratch, counters: &mut Counters| {
-        let streams = aa_streams.pixel(pixel_index(i, j));
-        probe_strata(streams).map(|ab| stratum_sample(i, j, streams, ab, scratch, counters))
+        let shift = pixel_shift(i, j);
+        probed.map(|k| pattern_sample(i, j, shift, k, scratch, counters))
     };
-    // The mean of all n x n strata, given the probes (the first two terms
-    // of the sum, so full and adaptive mode add in the same order).
-    let all_strata =
+    // The mean of all n² samples, given the probes (the first two terms of
+    // the sum, so full and adaptive mode add in the same order).
+    let all_samples =
         |i: u32, j: u32, probes: [glam::DVec3; 2], scratch: &mut world::Scratch, counters: &mut Counters| {
             counters.refined_pixels += 1;
-            let streams = aa_streams.pixel(pixel_index(i, j));
-            let probed = probe_strata(streams);
+            let shift = pixel_shift(i, j);
             let mut sum = probes[0] + probes[1];
-            for b in 0..n {
-                for a in 0..n {
-                    if !probed.contains(&(a, b)) {
-                        sum += stratum_sample(i, j, streams, (a, b), scratch, counters);
-                    }
-                }
+            for k in (0..pattern.count()).filter(|k| !probed.contains(k)) {
+                sum += pattern_sample(i, j, shift, k, scratch, counters);
             }
-            sum / (n * n) as f64
+            sum / pattern.count() as f64
         };
     let counters = if aa.mode == AaMode::Full {
         parallel::map_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
             let probes = probe(i, j, scratch, counters);
-            finish(all_strata(i, j, probes, scratch, counters), counters)
+            finish(all_samples(i, j, probes, scratch, counters), counters)
         })
     } else {
         // Adaptive: the probes of every pixel first; then the strata only
@@ -588,7 +560,7 @@ pub fn trace_image(
             if !probes.needs_strata(i, j, aa.threshold) {
                 return finish(probes.mean(i, j), counters);
             }
-            finish(all_strata(i, j, probes.at(i, j), scratch, counters), counters)
+            finish(all_samples(i, j, probes.at(i, j), scratch, counters), counters)
         });
         first + second
     };

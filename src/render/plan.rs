@@ -15,7 +15,7 @@
 //!   where adaptive depth control allows: at a threshold above 0 it cuts a
 //!   weight of 0 anyway, which is the format's rule, not a skip);
 //! - one hard shadow ray for a light of radius 0 (soft shadows are off when
-//!   no light has a radius; `--no-skip` samples the point m x m times);
+//!   no light has a radius; `--no-skip` samples the point as many times as a light of radius);
 //! - texture and bump evaluation only on objects that have them
 //!   (`--no-skip`: the object colour at the computed (u, v), a bump of
 //!   amplitude 0);
@@ -39,13 +39,14 @@
 //! - blurred reflection or refraction when every such object's lobe is
 //!   narrower than a pixel's angular footprint (the half-width of the
 //!   `cos^g` lobe, where it falls to half, is under the angle one pixel
-//!   subtends at the eye). Regular m x m strata reach `sqrt(log2(2m))`
-//!   half-widths off the axis (1.73 for the default 4 x 4; jittered ones
-//!   pass 3 with probability about 2^-9), and off a flat or convex mirror a
+//!   subtends at the eye). The N regular points of the pattern reach `sqrt(log2(2N))`
+//!   half-widths off the axis (2.24 for the default 16: the lowest
+//!   point's `u = 1/(2N)`; a jittered pattern passes 3 with probability
+//!   N 2^-9 per fan), and off a flat or convex mirror a
 //!   turn of the direction by one footprint moves what is seen by at most one
 //!   pixel (through a flat refracting face, by at most the refractive index
 //!   in pixels): a pixel differs from the sampled one by at most the skipped
-//!   image's contrast over the pixels within `ceil(sqrt(log2(2m)))` (times
+//!   image's contrast over the pixels within `ceil(sqrt(log2(2N)))` (times
 //!   the index for refraction) of it, plus 1/255.
 
 use super::accel::light_buffer::Unbuilt;

@@ -138,12 +138,181 @@ mod tests {
     }
 }
 
-/// The point of stratum `(a, b)` of an `m x m` grid over `[0, 1)²`: its
-/// centre, or (with `jitter`) a uniformly random point in it.
+/// The sample pattern of every sampled effect: a rank-1 lattice of `count`
+/// points over `[0, 1)²`, point `k` at `((k + 1/2) / N, ((k g mod N) + 1/2) / N)`
+/// (Korobov's construction). A lattice is a regular pattern, but unlike an
+/// `m x m` grid every point has its own column and its own row, so an edge
+/// close to horizontal or vertical (most edges in a picture: floors,
+/// horizons, boxes, checkerboards) is resolved in `N`, not `m`, steps. On
+/// the showcase at 8 x 8 pixel samples the RMSE fell from 0.0065 (grid) to
+/// 0.0022 (`docs/performance.md`).
+///
+/// The generator `g` maximises Zaremba's index, the smallest
+/// `max(1, |h1|) max(1, |h2|)` over the non-zero dual vectors
+/// (`h1 + g h2 = 0 mod N`): the figure of merit of a lattice for edges and
+/// other features along the axes. Ties go to the longer shortest vector (the
+/// more even spread), then to the lower centred discrepancy, then to the
+/// smaller `g`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Lattice {
+    count: u32,
+    generator: u32,
+}
+
+impl Lattice {
+    /// The lattice of `count` points (at least one).
+    pub fn new(count: u32) -> Lattice {
+        let count = count.max(1);
+        Lattice { count, generator: best_generator(count) }
+    }
+
+    /// The number of points.
+    #[inline]
+    pub fn count(self) -> u32 {
+        self.count
+    }
+
+    /// Point `k` of the pattern, moved by `shift` on the torus: the regular
+    /// pattern with a zero shift; with jitter, one uniform random shift per
+    /// pattern (Cranley and Patterson's rotation: every point is then
+    /// uniform over the square, so the estimate is unbiased, and the points
+    /// keep the lattice's spacing).
+    #[inline]
+    pub fn point(self, k: u32, shift: (f64, f64)) -> (f64, f64) {
+        let n = self.count as u64;
+        let row = k as u64 * self.generator as u64 % n;
+        let wrap = |x: f64| if x >= 1.0 { x - 1.0 } else { x };
+        let inv = 1.0 / self.count as f64;
+        (wrap((k as f64 + 0.5) * inv + shift.0), wrap((row as f64 + 0.5) * inv + shift.1))
+    }
+
+    /// The point nearest to `(x, y)` (unshifted; the first one on a tie).
+    pub fn nearest(self, x: f64, y: f64) -> u32 {
+        let distance = |k: u32| {
+            let (px, py) = self.point(k, (0.0, 0.0));
+            (px - x).powi(2) + (py - y).powi(2)
+        };
+        (0..self.count).fold(0, |best, k| if distance(k) < distance(best) { k } else { best })
+    }
+}
+
+/// The two points of an anti-aliasing pattern traced first (adaptive
+/// mode's probes): the ones nearest to `(1/4, 1/4)` and `(3/4, 3/4)`, half a
+/// pixel apart on the diagonal (distinct for every pattern of at least four
+/// points; tested).
+pub fn probe_points(pattern: Lattice) -> [u32; 2] {
+    [pattern.nearest(0.25, 0.25), pattern.nearest(0.75, 0.75)]
+}
+
+/// The shift of one pattern: none for the regular pattern, one uniform
+/// random offset with jitter (see [`Lattice::point`]).
 #[inline]
-pub fn stratum(a: u32, b: u32, m: u32, jitter: bool, rng: &mut Rng) -> (f64, f64) {
-    let (da, db) = if jitter { (rng.next_f64(), rng.next_f64()) } else { (0.5, 0.5) };
-    ((a as f64 + da) / m as f64, (b as f64 + db) / m as f64)
+pub fn shift(jitter: bool, rng: &mut Rng) -> (f64, f64) {
+    if jitter { (rng.next_f64(), rng.next_f64()) } else { (0.0, 0.0) }
+}
+
+/// The generator of [`Lattice::new`]'s choice for `count` points.
+fn best_generator(count: u32) -> u32 {
+    if count <= 2 {
+        return 1;
+    }
+    let n = count as u64;
+    // The generators of the largest Zaremba index (usually two to four).
+    let mut best = 0;
+    let mut tied = Vec::new();
+    for g in (1..n).filter(|&g| gcd(g, n) == 1) {
+        let Some(z) = zaremba_index(n, g, best) else { continue };
+        if z > best {
+            (best, tied) = (z, Vec::new());
+        }
+        tied.push(g);
+    }
+    // Among them the most even spread, then the smallest generator.
+    let spread = |g: u64| shortest_squared(n, g);
+    let widest = tied.iter().map(|&g| spread(g)).max().unwrap_or(0);
+    tied.retain(|&g| spread(g) == widest);
+    // The offset of the points by half a cell makes g and N - g different
+    // patterns within the pixel (the pixel's edges are not periodic):
+    // the one of lower centred discrepancy (Hickernell's, invariant under
+    // the pixel's reflections) has the smaller error on edges at every
+    // angle, as measured by coverage of random half-planes.
+    let discrepancy = |g: u64| centred_discrepancy_squared(Lattice { count, generator: g as u32 });
+    let mut choice = (f64::INFINITY, 1);
+    for &g in &tied {
+        let d = discrepancy(g);
+        if d < choice.0 {
+            choice = (d, g as u32);
+        }
+    }
+    choice.1
+}
+
+/// Hickernell's centred L2 discrepancy of the lattice's points, squared.
+fn centred_discrepancy_squared(pattern: Lattice) -> f64 {
+    let points: Vec<[f64; 2]> = (0..pattern.count()).map(|k| pattern.point(k, (0.0, 0.0)).into()).collect();
+    let n = points.len() as f64;
+    let single = |p: &[f64; 2]| {
+        p.iter().map(|&x| 1.0 + 0.5 * (x - 0.5).abs() - 0.5 * (x - 0.5).powi(2)).product::<f64>()
+    };
+    let pair = |p: &[f64; 2], q: &[f64; 2]| {
+        (0..2)
+            .map(|d| 1.0 + 0.5 * (p[d] - 0.5).abs() + 0.5 * (q[d] - 0.5).abs() - 0.5 * (p[d] - q[d]).abs())
+            .product::<f64>()
+    };
+    let singles: f64 = points.iter().map(single).sum();
+    let mut pairs = 0.0;
+    for (i, p) in points.iter().enumerate() {
+        pairs += pair(p, p);
+        for q in &points[i + 1..] {
+            pairs += 2.0 * pair(p, q);
+        }
+    }
+    (13.0f64 / 12.0).powi(2) - 2.0 / n * singles + pairs / (n * n)
+}
+
+/// Zaremba's index of the lattice `(1, g) / N`, or `None` once it is known to
+/// be below `floor`. A dual vector with `|h2| >= r` has `r(h) >= r`, so the
+/// search stops at the running minimum.
+fn zaremba_index(n: u64, g: u64, floor: u64) -> Option<u64> {
+    let mut least = n; // h = (N, 0)
+    let mut h2 = 1;
+    while h2 < least && h2 < n {
+        let h1 = (n - g * h2 % n) % n;
+        let h1 = h1.min(n - h1);
+        least = least.min(h1.max(1) * h2);
+        if least < floor {
+            return None;
+        }
+        h2 += 1;
+    }
+    Some(least)
+}
+
+/// The squared length of the shortest non-zero vector of the integer
+/// lattice spanned by `(1, g)` and `(0, N)` (the points times N, on the
+/// torus), by Lagrange's reduction.
+fn shortest_squared(n: u64, g: u64) -> u64 {
+    let norm = |v: (i64, i64)| (v.0 * v.0 + v.1 * v.1) as u64;
+    let (mut u, mut v) = ((1i64, g as i64), (0i64, n as i64));
+    if norm(u) > norm(v) {
+        std::mem::swap(&mut u, &mut v);
+    }
+    loop {
+        let dot = u.0 * v.0 + u.1 * v.1;
+        let m = (dot as f64 / norm(u) as f64).round() as i64;
+        v = (v.0 - m * u.0, v.1 - m * u.1);
+        if norm(v) >= norm(u) {
+            return norm(u);
+        }
+        std::mem::swap(&mut u, &mut v);
+    }
+}
+
+fn gcd(mut a: u64, mut b: u64) -> u64 {
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
 }
 
 /// Shirley and Chiu's concentric map of `[0, 1)²` onto the unit disk: strata
@@ -207,15 +376,6 @@ fn sin_cos_quarter(phi: f64) -> (f64, f64) {
     (phi * s, SERIES[0] + z * c)
 }
 
-/// Samples per axis for a requested total: the next square, `ceil(sqrt(n))`.
-pub fn per_axis(n: u32) -> u32 {
-    let mut m = (n as f64).sqrt().floor() as u32;
-    while m * m < n {
-        m += 1;
-    }
-    m.max(1)
-}
-
 /// Two unit vectors completing `w` (unit) to an orthonormal basis.
 pub fn basis(w: glam::DVec3) -> (glam::DVec3, glam::DVec3) {
     let a = if w.x.abs() > 0.9 { glam::DVec3::Y } else { glam::DVec3::X };
@@ -241,6 +401,83 @@ mod disk_tests {
         }
         // Area preserving: a quarter of the points within radius 1/2.
         assert!((inside as f64 / 1024.0 - 0.25).abs() < 0.02, "{inside}");
-        assert_eq!((per_axis(16), per_axis(17), per_axis(1)), (4, 5, 1));
+    }
+}
+
+#[cfg(test)]
+mod lattice_tests {
+    use super::*;
+
+    #[test]
+    fn generators_are_the_searched_ones() {
+        // The choices of a brute-force search (every generator, Zaremba's
+        // index by every dual vector, then the rules of `best_generator`),
+        // done independently in Python when the rule was chosen.
+        let chosen: Vec<(u32, u32)> = [4, 9, 16, 25, 36, 49, 64, 100, 144, 256]
+            .iter()
+            .map(|&n| (n, Lattice::new(n).generator))
+            .collect();
+        assert_eq!(
+            chosen,
+            [
+                (4, 3),
+                (9, 4),
+                (16, 7),
+                (25, 7),
+                (36, 11),
+                (49, 19),
+                (64, 19),
+                (100, 37),
+                (144, 89),
+                (256, 157)
+            ]
+        );
+    }
+
+    #[test]
+    fn every_point_has_a_column_and_a_row_of_its_own() {
+        // So an edge along an axis is resolved in N steps, not sqrt(N).
+        for count in (1..=300).chain((2..=64).map(|n| n * n)) {
+            let pattern = Lattice::new(count);
+            assert_eq!(pattern.count(), count);
+            let (mut columns, mut rows) = (vec![false; count as usize], vec![false; count as usize]);
+            for k in 0..count {
+                let (x, y) = pattern.point(k, (0.0, 0.0));
+                let (c, r) = ((x * count as f64) as usize, (y * count as f64) as usize);
+                assert!(!columns[c] && !rows[r], "{count} points: point {k} shares a column or row");
+                (columns[c], rows[r]) = (true, true);
+            }
+        }
+    }
+
+    #[test]
+    fn shifted_points_stay_in_the_square_and_keep_their_spacing() {
+        let pattern = Lattice::new(64);
+        let mut rng = Rng::new(5, 0, 0);
+        for _ in 0..100 {
+            let shift = super::shift(true, &mut rng);
+            let moved: Vec<(f64, f64)> = (0..64).map(|k| pattern.point(k, shift)).collect();
+            assert!(moved.iter().all(|&(x, y)| (0.0..1.0).contains(&x) && (0.0..1.0).contains(&y)));
+            // Still one point per column of width 1/64 (the columns shifted).
+            let mut columns: Vec<u64> =
+                moved.iter().map(|&(x, _)| ((x - shift.0).rem_euclid(1.0) * 64.0) as u64).collect();
+            columns.sort_unstable();
+            assert_eq!(columns, (0..64).collect::<Vec<_>>());
+        }
+        assert_eq!(super::shift(false, &mut rng), (0.0, 0.0));
+    }
+
+    #[test]
+    fn probes_are_two_points_half_a_pixel_apart_on_the_diagonal() {
+        for n in 2..=64u32 {
+            let pattern = Lattice::new(n * n);
+            let [a, b] = probe_points(pattern);
+            assert_ne!(a, b, "{n} x {n}");
+            let ((ax, ay), (bx, by)) = (pattern.point(a, (0.0, 0.0)), pattern.point(b, (0.0, 0.0)));
+            // Within a cell's spacing of the quarter points.
+            let reach = 1.5 / n as f64;
+            assert!((ax - 0.25).abs().max((ay - 0.25).abs()) <= reach, "{n}: ({ax}, {ay})");
+            assert!((bx - 0.75).abs().max((by - 0.75).abs()) <= reach, "{n}: ({bx}, {by})");
+        }
     }
 }

@@ -39,7 +39,7 @@ const SECTION_HEADING: &str = "## Run time against error";
 /// How each budget is set, for the generated section.
 const SETTINGS: &str = "\
 Budgets. *AA n x n*: ours `--aa-samples n --aa-threshold t`, POV-Ray `+AM1 +At +Rn` (method 1), jitter as \
-the scene says; n = 1 is AA off on both. t = 0 refines every pixel whose first samples differ at all; on the Whitted scene, the showcase and the 10,000 spheres each n > 1 also runs at \
+the scene says; n = 1 is AA off on both. t = 0 refines every pixel whose first samples differ at all; on the Whitted scene, the showcase and the 10,000 spheres n is 1, 2, 3, 4, 6 and 8 (elsewhere 1, 2, 4 and 8), and each n > 1 also runs at \
 t = 0.03, 0.1 and 0.3 (POV-Ray's default) on both, the same numbers for both (ours compares the largest \
 channel difference of a pixel's two first samples and its eight neighbours' in linear units, POV-Ray the summed channel difference of neighbouring pixels' first samples), and each renderer's curve is the Pareto front of all its points (its lower convex hull in log-log, so that no \
 measured point can raise a curve). *Lens samples*: ours `--lens-samples`, POV-Ray `blur_samples` (at least 2). *Shadow samples*: \
@@ -181,14 +181,20 @@ fn full_suite() -> Vec<SceneSpec> {
     // on the scenes whose only sampled dimension is the pixel (not on the
     // torus, where each POV-Ray run parses a 60 MB mesh2 for 4 s and the
     // goal is met at t = 0).
+    // Those scenes also take n = 3 and 6 (9 and 36 samples per pixel) on
+    // both: each curve is interpolated between its measured points, and
+    // with only 1, 4, 16 and 64 the straight lines between them decided
+    // the worst ratios (on the 10,000 spheres, at the errors between one
+    // and 16 samples).
     let thresholds = [0.03, 0.1, 0.3];
+    let dense = |s: &Sweep| sweep(&[1, 2, 3, 4, 6, 8], s.reference, s.reference_scale);
     let adaptive_scene = |name, source| SceneSpec {
         name,
         source,
         knob: Knob::Antialias,
         ours_args: &[],
-        ours: with_thresholds(aa_ours.clone(), &thresholds),
-        povray: Some(with_thresholds(aa_pov.clone(), &thresholds)),
+        ours: with_thresholds(dense(&aa_ours), &thresholds),
+        povray: Some(with_thresholds(dense(&aa_pov), &thresholds)),
     };
     let effect = sweep(&[1, 4, 16, 64, 256], 4096, 1);
     // POV-Ray's focal blur takes at least 2 samples, its circular area

@@ -105,3 +105,26 @@ fn textures_outside_the_scene_folder_are_refused_unless_allowed() {
     assert_eq!(allowed.status.code(), Some(0), "{}", String::from_utf8_lossy(&allowed.stderr));
     assert!(image.exists());
 }
+
+#[test]
+fn an_anti_aliasing_threshold_that_is_not_a_number_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let image = dir.path().join("out.png");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/showcase.scene");
+    for bad in ["NaN", "inf", "-0.5"] {
+        let bad = &format!("--aa-threshold={bad}");
+        let out = Command::new(cargo_bin("scenetool"))
+            .args(["render", "--quiet", "--width", "16", "--aa-samples", "2", bad, "-o"])
+            .arg(&image)
+            .arg(scene)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{bad}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("anti-aliasing threshold") && stderr.contains("not a finite number"),
+            "{stderr}"
+        );
+        assert!(!image.exists());
+    }
+}

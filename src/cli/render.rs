@@ -78,9 +78,6 @@ pub fn run(args: RenderArgs) -> Result<Outcome, Failure> {
     if let Some(n) = args.aa_samples {
         settings.aa.samples = n;
     }
-    if args.aa_threshold.is_nan() || args.aa_threshold < 0.0 {
-        return Err(miette::miette!(code = "render::settings", "--aa-threshold must be a number >= 0"));
-    }
     settings.aa.threshold = args.aa_threshold;
     settings.aa.mode = match args.aa_mode {
         super::AaModeArg::Adaptive => scenetool::render::AaMode::Adaptive,

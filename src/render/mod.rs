@@ -272,6 +272,9 @@ impl RenderSettings {
                 return Err(RenderError::Samples { what, n, max: 4096 });
             }
         }
+        if !(self.aa.threshold >= 0.0 && self.aa.threshold.is_finite()) {
+            return Err(RenderError::AaThreshold(self.aa.threshold));
+        }
         if self.max_depth > Self::MAX_MAX_DEPTH {
             return Err(RenderError::MaxDepth { depth: self.max_depth, limit: Self::MAX_MAX_DEPTH });
         }
@@ -318,6 +321,8 @@ pub enum RenderError {
     Texture { path: PathBuf, message: String },
     #[error("a maximum depth of {depth} is above the limit of {limit}")]
     MaxDepth { depth: u32, limit: u32 },
+    #[error("an anti-aliasing threshold of {0} is not a finite number >= 0")]
+    AaThreshold(f64),
 }
 
 /// Rays traced, by kind.
@@ -555,7 +560,7 @@ pub fn trace_image(
         let first = parallel::map_rows(w, &mut probes, &|_| {}, |i, j, scratch, counters| {
             probe(i, j, scratch, counters)
         });
-        let probes = Probes { values: &probes, width: w, height: h };
+        let probes = Probes::new(&probes, w, h);
         let second = parallel::map_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
             if !probes.needs_strata(i, j, aa.threshold) {
                 return finish(probes.mean(i, j), counters);
@@ -567,14 +572,50 @@ pub fn trace_image(
     (image, counters, start.elapsed())
 }
 
-/// The probes of every pixel, the first pass of adaptive anti-aliasing.
+/// The probes of every pixel, the first pass of adaptive anti-aliasing,
+/// with each pixel's range: the channel-wise least and greatest of its two
+/// probes, and whether either has a NaN channel.
 struct Probes<'a> {
     values: &'a [[glam::DVec3; 2]],
+    own: Vec<ProbeRange>,
+    /// `own` joined over each pixel and its left and right neighbours.
+    rows: Vec<ProbeRange>,
     width: u32,
     height: u32,
 }
 
-impl Probes<'_> {
+#[derive(Clone, Copy)]
+struct ProbeRange {
+    lo: glam::DVec3,
+    hi: glam::DVec3,
+    nan: bool,
+}
+
+impl ProbeRange {
+    fn join(self, other: ProbeRange) -> ProbeRange {
+        ProbeRange { lo: self.lo.min(other.lo), hi: self.hi.max(other.hi), nan: self.nan | other.nan }
+    }
+}
+
+impl<'a> Probes<'a> {
+    fn new(values: &'a [[glam::DVec3; 2]], width: u32, height: u32) -> Probes<'a> {
+        let own: Vec<ProbeRange> = values
+            .iter()
+            .map(|[a, b]| ProbeRange { lo: a.min(*b), hi: a.max(*b), nan: a.is_nan() || b.is_nan() })
+            .collect();
+        // Each pixel's range joined with its left and right neighbours'
+        // (the rows of the 3 x 3 neighbourhood, which `needs_strata` joins).
+        let w = width as usize;
+        let rows = (0..own.len())
+            .map(|k| {
+                let (x, row) = (k % w, k - k % w);
+                let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
+                (x0..=x1).map(|x| own[row + x]).fold(own[k], ProbeRange::join)
+            })
+            .collect();
+        Probes { values, own, rows, width, height }
+    }
+
     fn at(&self, i: u32, j: u32) -> [glam::DVec3; 2] {
         self.values[j as usize * self.width as usize + i as usize]
     }
@@ -584,7 +625,7 @@ impl Probes<'_> {
         0.5 * (a + b)
     }
 
-    /// Whether pixel (i, j) needs all its strata: some channel of one of
+    /// Whether pixel (i, j) needs all its samples: some channel of one of
     /// its probes differs by more than `threshold` from its other probe or
     /// from a probe of one of its eight neighbours. Comparing with the
     /// neighbours (not only samples inside the pixel) is what finds an edge
@@ -595,16 +636,73 @@ impl Probes<'_> {
     /// do not (Whitted's far checkerboard at 8 x 8 and threshold 0.1: RMSE
     /// 0.0106 with means, 0.0079 with samples, for 3% more rays). A NaN
     /// probe always counts as different.
+    ///
+    /// The largest difference in a channel between one of the pixel's
+    /// probes and any of the 18 is the neighbourhood's greatest minus the
+    /// pixel's least, or the pixel's greatest minus the neighbourhood's
+    /// least: the same subtraction of the same two numbers as the pairwise
+    /// test would find (so the same decision, bit for bit, NaN from
+    /// infinities included), for a tenth of the work (it was 6% of a 2 x 2
+    /// render of the 10,000 spheres).
     fn needs_strata(&self, i: u32, j: u32, threshold: f64) -> bool {
-        let own = self.at(i, j);
-        let differs = |q: glam::DVec3| {
-            own.iter().any(|&p| {
-                let d = (q - p).abs();
+        let at = |y: u32| y as usize * self.width as usize + i as usize;
+        let own = self.own[at(j)];
+        let (j0, j1) = (j.saturating_sub(1), (j + 1).min(self.height - 1));
+        let around = (j0..=j1).map(|y| self.rows[at(y)]).fold(own, ProbeRange::join);
+        let (up, down) = (around.hi - own.lo, own.hi - around.lo);
+        around.nan
+            || (0..3).any(|c| up[c] > threshold || down[c] > threshold || up[c].is_nan() || down[c].is_nan())
+    }
+}
+
+#[cfg(test)]
+mod probe_tests {
+    use super::*;
+    use glam::DVec3;
+
+    /// The rule as first written: every own probe against every probe of
+    /// the 3 x 3 neighbourhood.
+    fn pairwise(p: &Probes, i: u32, j: u32, threshold: f64) -> bool {
+        let own = p.at(i, j);
+        let differs = |q: DVec3| {
+            own.iter().any(|&o| {
+                let d = (q - o).abs();
                 d.is_nan() || d.max_element() > threshold
             })
         };
-        let (i0, i1) = (i.saturating_sub(1), (i + 1).min(self.width - 1));
-        let (j0, j1) = (j.saturating_sub(1), (j + 1).min(self.height - 1));
-        (j0..=j1).any(|y| (i0..=i1).any(|x| self.at(x, y).into_iter().any(differs)))
+        let (i0, i1) = (i.saturating_sub(1), (i + 1).min(p.width - 1));
+        let (j0, j1) = (j.saturating_sub(1), (j + 1).min(p.height - 1));
+        (j0..=j1).any(|y| (i0..=i1).any(|x| p.at(x, y).into_iter().any(differs)))
+    }
+
+    #[test]
+    fn ranges_decide_as_the_pairwise_comparison() {
+        let mut rng = sampling::Rng::new(11, 0, 0);
+        // Few distinct values, so that ties, equal infinities and NaN meet.
+        let values = [0.0, 0.01, 0.02, 0.5, 1.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, -0.0];
+        let mut pick = |rare: bool| {
+            let k = rng.next_u64() as usize % if rare { values.len() } else { 5 };
+            values[k]
+        };
+        for round in 0..200 {
+            let (w, h) = (1 + round % 5, 1 + round % 3);
+            let rare = round % 4 == 0;
+            let probes: Vec<[DVec3; 2]> =
+                (0..w * h).map(|_| [0, 1].map(|_| DVec3::new(pick(rare), pick(rare), pick(rare)))).collect();
+            let p = Probes::new(&probes, w, h);
+            // (Settings refuse a threshold that is NaN, infinite or
+            // negative, where the two would differ.)
+            for threshold in [0.0, 0.01, 0.3, 1e300] {
+                for j in 0..h {
+                    for i in 0..w {
+                        assert_eq!(
+                            p.needs_strata(i, j, threshold),
+                            pairwise(&p, i, j, threshold),
+                            "{probes:?} {i} {j} {threshold}"
+                        );
+                    }
+                }
+            }
+        }
     }
 }

@@ -329,8 +329,7 @@ impl Tracer<'_> {
         let (a, b) = super::sampling::basis(l);
         let shift = super::sampling::shift(jitter, &mut scratch.rng);
         let mut sum = 0.0;
-        for k in 0..pattern.count() {
-            let (u1, u2) = pattern.point(k, shift);
+        for (u1, u2) in pattern.points(shift) {
             let (x, y) = super::sampling::concentric_disk(u1, u2);
             let target = light.position + light.radius * (x * a + y * b);
             let to = target - shadow_origin;
@@ -407,11 +406,10 @@ impl Tracer<'_> {
         let (a, b) = super::sampling::basis(axis);
         let shift = super::sampling::shift(jitter, &mut scratch.rng);
         let mut sum = DVec3::ZERO;
-        for k in 0..count {
+        for (u1, u2) in pattern.points(shift) {
             let dir = if count == 1 && !jitter {
                 axis
             } else {
-                let (u1, u2) = pattern.point(k, shift);
                 let cos = u1.powf(1.0 / (g + 1.0));
                 let sin = (1.0 - cos * cos).max(0.0).sqrt();
                 let phi = std::f64::consts::TAU * u2;

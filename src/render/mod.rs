@@ -478,8 +478,7 @@ pub fn trace_image(
             let focus = camera.eye + t_focus * (camera.window_point(s, t) - camera.eye);
             let shift = sampling::shift(d.jitter, &mut lens_streams.pixel(pixel).sample(sample));
             let mut sum = glam::DVec3::ZERO;
-            for k in 0..lens.count() {
-                let (u1, u2) = lens.point(k, shift);
+            for (k, (u1, u2)) in lens.points(shift).enumerate() {
                 let (x, y) = sampling::concentric_disk(u1, u2);
                 let origin = camera.eye + 0.5 * d.lens_diameter * (x * b.u + y * b.v);
                 let ray = ray::Ray::new(origin, (focus - origin).normalize());
@@ -501,13 +500,16 @@ pub fn trace_image(
     let pattern = sampling::Lattice::new(n * n);
     let pixel_shift =
         |i: u32, j: u32| sampling::shift(aa.jitter, &mut aa_streams.pixel(pixel_index(i, j)).sample(0));
-    // Sample `k` of pixel (i, j) (whose pattern is shifted by `shift`).
-    let pattern_sample =
-        |i: u32, j: u32, shift: (f64, f64), k: u32, scratch: &mut world::Scratch, counters: &mut Counters| {
-            let (da, db) = pattern.point(k, shift);
-            let (s, t) = ((i as f64 + da) / w as f64, (j as f64 + db) / h as f64);
-            sample_window(s, t, pixel_index(i, j), k as u64, scratch, counters)
-        };
+    // Sample `k` of pixel (i, j), at `(da, db)` in the pixel.
+    let pattern_sample = |i: u32,
+                          j: u32,
+                          (da, db): (f64, f64),
+                          k: u32,
+                          scratch: &mut world::Scratch,
+                          counters: &mut Counters| {
+        let (s, t) = ((i as f64 + da) / w as f64, (j as f64 + db) / h as f64);
+        sample_window(s, t, pixel_index(i, j), k as u64, scratch, counters)
+    };
     let finish = |c: glam::DVec3, counters: &mut Counters| {
         let v = [c.x as f32, c.y as f32, c.z as f32];
         if v.iter().all(|x| x.is_finite()) {
@@ -534,7 +536,7 @@ pub fn trace_image(
     let probed = sampling::probe_points(pattern);
     let probe = |i: u32, j: u32, scratch: &mut world::Scratch, counters: &mut Counters| {
         let shift = pixel_shift(i, j);
-        probed.map(|k| pattern_sample(i, j, shift, k, scratch, counters))
+        probed.map(|k| pattern_sample(i, j, pattern.point(k, shift), k, scratch, counters))
     };
     // The mean of all n² samples, given the probes (the first two terms of
     // the sum, so full and adaptive mode add in the same order).
@@ -543,8 +545,10 @@ pub fn trace_image(
             counters.refined_pixels += 1;
             let shift = pixel_shift(i, j);
             let mut sum = probes[0] + probes[1];
-            for k in (0..pattern.count()).filter(|k| !probed.contains(k)) {
-                sum += pattern_sample(i, j, shift, k, scratch, counters);
+            for (k, point) in pattern.points(shift).enumerate() {
+                if !probed.contains(&(k as u32)) {
+                    sum += pattern_sample(i, j, point, k as u32, scratch, counters);
+                }
             }
             sum / pattern.count() as f64
         };

@@ -186,6 +186,23 @@ impl Lattice {
         (wrap((k as f64 + 0.5) * inv + shift.0), wrap((row as f64 + 0.5) * inv + shift.1))
     }
 
+    /// Every point in order, as [`Lattice::point`] gives them (bit for bit;
+    /// tested), stepping the row by `g` instead of a division per point.
+    #[inline]
+    pub fn points(self, shift: (f64, f64)) -> impl Iterator<Item = (f64, f64)> {
+        let inv = 1.0 / self.count as f64;
+        let wrap = |x: f64| if x >= 1.0 { x - 1.0 } else { x };
+        let mut row = 0;
+        (0..self.count).map(move |k| {
+            let p = (wrap((k as f64 + 0.5) * inv + shift.0), wrap((row as f64 + 0.5) * inv + shift.1));
+            row += self.generator;
+            if row >= self.count {
+                row -= self.count;
+            }
+            p
+        })
+    }
+
     /// The point nearest to `(x, y)` (unshifted; the first one on a tie).
     pub fn nearest(self, x: f64, y: f64) -> u32 {
         let distance = |k: u32| {
@@ -478,6 +495,23 @@ mod lattice_tests {
             let reach = 1.5 / n as f64;
             assert!((ax - 0.25).abs().max((ay - 0.25).abs()) <= reach, "{n}: ({ax}, {ay})");
             assert!((bx - 0.75).abs().max((by - 0.75).abs()) <= reach, "{n}: ({bx}, {by})");
+        }
+    }
+
+    #[test]
+    fn stepping_through_the_points_gives_each_point_bit_for_bit() {
+        let mut rng = Rng::new(9, 0, 0);
+        for count in [1, 2, 3, 7, 16, 64, 100, 257, 4096] {
+            let pattern = Lattice::new(count);
+            for shift in [(0.0, 0.0), super::shift(true, &mut rng), (0.999_999_999, 0.5)] {
+                let stepped: Vec<(u64, u64)> =
+                    pattern.points(shift).map(|(x, y)| (x.to_bits(), y.to_bits())).collect();
+                let direct: Vec<(u64, u64)> = (0..count)
+                    .map(|k| pattern.point(k, shift))
+                    .map(|(x, y)| (x.to_bits(), y.to_bits()))
+                    .collect();
+                assert_eq!(stepped, direct, "{count} points, shift {shift:?}");
+            }
         }
     }
 }

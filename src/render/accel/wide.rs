@@ -80,6 +80,28 @@ impl<L> WideRay<L> {
 }
 
 impl<const N: usize, R: Real> WideNode<N, R> {
+    /// The lanes whose child is a leaf (or unused).
+    #[inline(always)]
+    fn leaf_lanes(&self) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        if N == 8 {
+            use std::arch::x86_64::{
+                __m128i, _mm_castsi128_ps, _mm_cmpeq_epi32, _mm_loadu_si128, _mm_movemask_ps, _mm_set1_epi32,
+            };
+            let p = self.count.as_ptr() as *const __m128i;
+            // SAFETY: `count` is eight `u32`, two unaligned 16-byte loads;
+            // SSE2 is baseline on x86_64.
+            let interior = unsafe {
+                let all = _mm_set1_epi32(-1);
+                let lo = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_loadu_si128(p), all)));
+                let hi = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_loadu_si128(p.add(1)), all)));
+                (lo | hi << 4) as u32
+            };
+            return !interior & 0xff;
+        }
+        (0..N).fold(0, |m, k| m | ((self.count[k] != INTERIOR) as u32) << k)
+    }
+
     /// The slab test of [`super::Node::hit`] on `N` boxes at once, with
     /// the same decisions (`ORDERED`; otherwise a superset, see below): a
     /// mask of the children hit and their entry distances.
@@ -283,7 +305,23 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
     where
         F: FnMut(usize, usize, &mut R) -> bool,
     {
-        self.walk::<L, true, F>(ray, t_min, t_max, leaf)
+        self.walk::<L, F>(ray, t_min, t_max, self.root_store(), leaf)
+    }
+
+    /// [`WideBvh::traverse`] that prefetches a waiting leaf's first
+    /// primitives in `store` (the caller's storage the leaf runs index).
+    #[inline(always)]
+    pub fn traverse_in<L: NotGreater<N, R>, T, F>(
+        &self,
+        ray: &BoxRay<R>,
+        t_min: R,
+        t_max: R,
+        store: &[T],
+        leaf: F,
+    ) where
+        F: FnMut(usize, usize, &mut R) -> bool,
+    {
+        self.walk::<L, F>(ray, t_min, t_max, LeafStore::of(store), leaf)
     }
 
     /// [`WideBvh::traverse`] without sorting the children of a node by
@@ -294,15 +332,131 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
     where
         F: FnMut(usize, usize, &mut R) -> bool,
     {
-        self.walk::<L, false, F>(ray, t_min, t_max, leaf)
+        self.walk_any::<L, F>(ray, t_min, t_max, self.root_store(), leaf)
     }
 
+    /// [`WideBvh::traverse_any`] that prefetches a waiting leaf's first
+    /// primitives in `store`, as [`WideBvh::traverse_in`].
     #[inline(always)]
-    fn walk<L: NotGreater<N, R>, const ORDERED: bool, F>(
+    pub fn traverse_any_in<L: NotGreater<N, R>, T, F>(
+        &self,
+        ray: &BoxRay<R>,
+        t_min: R,
+        t_max: R,
+        store: &[T],
+        leaf: F,
+    ) where
+        F: FnMut(usize, usize, &mut R) -> bool,
+    {
+        self.walk_any::<L, F>(ray, t_min, t_max, LeafStore::of(store), leaf)
+    }
+
+    /// The walk of [`WideBvh::traverse_any`]. Its waiting children carry
+    /// no entry distance and are not checked against `t_max` when they
+    /// come off the stack: every caller's `t_max` stays as it was (a
+    /// shadow ray stops at its first opaque hit, a crossing list wants
+    /// them all), so the check never dropped a child, and a `leaf` that
+    /// did shrink it would still be held to it by the node and leaf tests,
+    /// which read the current `t_max`. The stack's entries are 8 bytes
+    /// instead of 12, and the entry distances are never stored.
+    #[inline(always)]
+    fn walk_any<L: NotGreater<N, R>, F>(
         &self,
         ray: &BoxRay<R>,
         t_min: R,
         mut t_max: R,
+        store: LeafStore,
+        mut leaf: F,
+    ) where
+        F: FnMut(usize, usize, &mut R) -> bool,
+    {
+        const { assert!(N <= 8, "the stack holds 7 waiting children per level") };
+        if self.nodes.is_empty() {
+            return;
+        }
+        let r = WideRay::<L>::new(ray);
+        let t_min_lanes = L::splat(t_min);
+        // Written before read, as in `walk`.
+        let mut stack: [MaybeUninit<(u32, u32)>; 7 * STACK_SIZE] =
+            [const { MaybeUninit::uninit() }; 7 * STACK_SIZE];
+        let mut sp = 0usize;
+        let (mut index, mut count) = (0u32, INTERIOR);
+        loop {
+            // Eight lanes never carry a leaf here (the root is a node, and
+            // leaves are tested where they are found, below).
+            if N != 8 && count != INTERIOR {
+                let first = index as usize;
+                if leaf(first, first + count as usize, &mut t_max) {
+                    return;
+                }
+            } else {
+                // SAFETY: as in `walk`.
+                let node = unsafe { self.nodes.get_unchecked(index as usize) };
+                let (mask, _) = node.hit::<L, false>(&r, t_min_lanes, L::splat(t_max));
+                // Eight lanes (a mesh): the leaves hit are tested here at
+                // once, in lane order, and only interior children go on.
+                // Their packs' loads then overlap (they would otherwise wait
+                // for the node tests in between), and no leaf is pushed,
+                // popped and told from a node by a branch.
+                let mask = if N == 8 {
+                    let leaves = mask & node.leaf_lanes();
+                    let mut lanes = leaves;
+                    while lanes != 0 {
+                        let k = lanes.trailing_zeros() as usize;
+                        lanes &= lanes - 1;
+                        let first = node.index[k] as usize;
+                        if leaf(first, first + node.count[k] as usize, &mut t_max) {
+                            return;
+                        }
+                    }
+                    mask ^ leaves
+                } else {
+                    mask
+                };
+                if mask != 0 {
+                    // The next child, the others waiting in lane order (so
+                    // they come off the stack highest lane first): for four
+                    // lanes the highest one (the order of pushing them all
+                    // and popping the top, which the products of the scene
+                    // level's transmissions depend on), for eight (a mesh:
+                    // one object, whose hits all have the same `kt`) the
+                    // lowest, picked by predicted branches.
+                    let next = if N == 8 {
+                        predicted_lane8(mask)
+                    } else if mask & mask.wrapping_sub(1) == 0 {
+                        only_lane::<N>(mask)
+                    } else {
+                        31 - mask.leading_zeros() as usize
+                    };
+                    let mut lanes = mask ^ (1 << next);
+                    while lanes != 0 {
+                        let k = lanes.trailing_zeros() as usize;
+                        lanes &= lanes - 1;
+                        stack[sp] = MaybeUninit::new((node.index[k], node.count[k]));
+                        self.prefetch(node.index[k], node.count[k], store);
+                        sp += 1;
+                    }
+                    (index, count) = (node.index[next], node.count[next]);
+                    continue;
+                }
+            }
+            if sp == 0 {
+                return;
+            }
+            sp -= 1;
+            // SAFETY: every slot below the old `sp` was written by a push.
+            (index, count) = unsafe { stack[sp].assume_init() };
+        }
+    }
+
+    /// The nearest-first walk of [`WideBvh::traverse`].
+    #[inline(always)]
+    fn walk<L: NotGreater<N, R>, F>(
+        &self,
+        ray: &BoxRay<R>,
+        t_min: R,
+        mut t_max: R,
+        store: LeafStore,
         mut leaf: F,
     ) where
         F: FnMut(usize, usize, &mut R) -> bool,
@@ -331,7 +485,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                 // SAFETY: `collapse_into` writes only indices of nodes it
                 // pushed, and the root exists (checked above).
                 let node = unsafe { self.nodes.get_unchecked(index as usize) };
-                let (mask, near) = node.hit::<L, ORDERED>(&r, t_min_lanes, L::splat(t_max));
+                let (mask, near) = node.hit::<L, true>(&r, t_min_lanes, L::splat(t_max));
                 // `mask` without its lowest lane: zero when at most one
                 // child is hit, a power of two when exactly two are.
                 let rest = mask & mask.wrapping_sub(1);
@@ -341,24 +495,6 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                     // One child hit (the common case deep in the tree).
                     let k = if N == 8 { predicted_lane8(mask) } else { only_lane::<N>(mask) };
                     (index, count) = (node.index[k], node.count[k]);
-                    continue;
-                } else if !ORDERED {
-                    // The highest lane next, the others waiting in lane order
-                    // (the order of pushing them all and popping the top).
-                    // Eight lanes (a mesh: one object, so the order of its
-                    // hits changes nothing) take the lowest one instead,
-                    // picked by predicted branches as a single child is.
-                    let near = near.to_array();
-                    let top = if N == 8 { predicted_lane8(mask) } else { 31 - mask.leading_zeros() as usize };
-                    let mut lanes = mask ^ (1 << top);
-                    while lanes != 0 {
-                        let k = lanes.trailing_zeros() as usize;
-                        lanes &= lanes - 1;
-                        stack[sp] = MaybeUninit::new((near[k], node.index[k], node.count[k]));
-                        self.prefetch(node.index[k], node.count[k]);
-                        sp += 1;
-                    }
-                    (index, count) = (node.index[top], node.count[top]);
                     continue;
                 } else if rest & rest.wrapping_sub(1) == 0 {
                     // Two children hit: nearer first (on a tie the later
@@ -379,7 +515,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                         (a, b)
                     };
                     stack[sp] = MaybeUninit::new((near[second], node.index[second], node.count[second]));
-                    self.prefetch(node.index[second], node.count[second]);
+                    self.prefetch(node.index[second], node.count[second], store);
                     sp += 1;
                     (index, count) = (node.index[first], node.count[first]);
                     continue;
@@ -401,7 +537,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                             j -= 1;
                         }
                         stack[j] = MaybeUninit::new((entry, node.index[k], node.count[k]));
-                        self.prefetch(node.index[k], node.count[k]);
+                        self.prefetch(node.index[k], node.count[k], store);
                         sp += 1;
                     }
                     sp -= 1;
@@ -421,17 +557,38 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
 }
 
 impl<const N: usize, R> WideBvh<N, R> {
-    /// Starts loading a waiting child's node into the cache, so it is
-    /// there when the child comes off the stack. Leaves ask for the root
-    /// instead (always cached): a choice of address, not a branch, which
-    /// would mispredict.
+    /// Starts loading a waiting child into the cache, so it is there when
+    /// the child comes off the stack: a node's lines, or as many of a
+    /// leaf's first primitives in `store`. The address is a choice, not a
+    /// branch, which would mispredict.
     #[inline(always)]
-    fn prefetch(&self, index: u32, count: u32) {
-        let node = if count == INTERIOR { index as usize } else { 0 };
-        let p = self.nodes.as_ptr().wrapping_add(node) as *const u8;
+    fn prefetch(&self, index: u32, count: u32, store: LeafStore) {
+        let node = self.nodes.as_ptr().wrapping_add(index as usize) as *const u8;
+        let leaf = store.base.wrapping_add(index as usize * store.stride);
+        let p = if count == INTERIOR { node } else { leaf };
         for line in 0..size_of::<WideNode<N, R>>() / 64 {
             prefetch_line(p.wrapping_add(64 * line));
         }
+    }
+
+    /// The store of a walk whose caller names none: a waiting leaf
+    /// prefetches the root (always cached).
+    fn root_store(&self) -> LeafStore {
+        LeafStore { base: self.nodes.as_ptr() as *const u8, stride: 0 }
+    }
+}
+
+/// Where a walk finds a leaf's primitives, for prefetching them: leaf
+/// `index` starts at `base + index * stride`.
+#[derive(Clone, Copy)]
+struct LeafStore {
+    base: *const u8,
+    stride: usize,
+}
+
+impl LeafStore {
+    fn of<T>(items: &[T]) -> LeafStore {
+        LeafStore { base: items.as_ptr() as *const u8, stride: size_of::<T>() }
     }
 }
 

@@ -300,9 +300,9 @@ impl Mesh {
         };
         let t_max = f32::from_f64_up(t_max);
         if ORDERED {
-            self.bvh.traverse::<L, _>(&r.boxes, t_min, t_max, visit);
+            self.bvh.traverse_in::<L, _, _>(&r.boxes, t_min, t_max, &self.packs, visit);
         } else {
-            self.bvh.traverse_any::<L, _>(&r.boxes, t_min, t_max, visit);
+            self.bvh.traverse_any_in::<L, _, _>(&r.boxes, t_min, t_max, &self.packs, visit);
         }
     }
 

@@ -80,24 +80,17 @@ impl<L> WideRay<L> {
 }
 
 impl<const N: usize, R: Real> WideNode<N, R> {
-    /// The lanes whose child is a leaf (or unused).
+    /// The lanes whose child is a leaf (or unused), with lanes `L`: the
+    /// counts read as `f32` are NaN for [`INTERIOR`] (all bits set) and
+    /// tiny non-negative numbers otherwise, so a leaf is a lane equal to
+    /// itself (one load, compare and mask instead of eight comparisons).
     #[inline(always)]
-    fn leaf_lanes(&self) -> u32 {
-        #[cfg(target_arch = "x86_64")]
-        if N == 8 {
-            use std::arch::x86_64::{
-                __m128i, _mm_castsi128_ps, _mm_cmpeq_epi32, _mm_loadu_si128, _mm_movemask_ps, _mm_set1_epi32,
-            };
-            let p = self.count.as_ptr() as *const __m128i;
-            // SAFETY: `count` is eight `u32`, two unaligned 16-byte loads;
-            // SSE2 is baseline on x86_64.
-            let interior = unsafe {
-                let all = _mm_set1_epi32(-1);
-                let lo = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_loadu_si128(p), all)));
-                let hi = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_loadu_si128(p.add(1)), all)));
-                (lo | hi << 4) as u32
-            };
-            return !interior & 0xff;
+    fn leaf_lanes<L: Lanes<N, R>>(&self) -> u32 {
+        if size_of::<R>() == size_of::<u32>() {
+            // SAFETY: `R` is `f32` (the only 32-bit `Real`), for which every
+            // bit pattern is a value, and `count` is `N` 4-byte words.
+            let counts = L::load(unsafe { &*(self.count.as_ptr() as *const [R; N]) });
+            return counts.le_mask(counts);
         }
         (0..N).fold(0, |m, k| m | ((self.count[k] != INTERIOR) as u32) << k)
     }
@@ -399,7 +392,7 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                 // for the node tests in between), and no leaf is pushed,
                 // popped and told from a node by a branch.
                 let mask = if N == 8 {
-                    let leaves = mask & node.leaf_lanes();
+                    let leaves = mask & node.leaf_lanes::<L>();
                     let mut lanes = leaves;
                     while lanes != 0 {
                         let k = lanes.trailing_zeros() as usize;

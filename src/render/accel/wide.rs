@@ -329,7 +329,8 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
     }
 
     /// [`WideBvh::traverse_any`] that prefetches a waiting leaf's first
-    /// primitives in `store`, as [`WideBvh::traverse_in`].
+    /// primitives in `store`, as [`WideBvh::traverse_in`] (a walk of eight
+    /// lanes tests leaves where it finds them, so there none waits).
     #[inline(always)]
     pub fn traverse_any_in<L: NotGreater<N, R>, T, F>(
         &self,

@@ -302,9 +302,9 @@ impl Tracer<'_> {
 
     /// The visibility of light `index`'s disk from `from` (`to` and `l`:
     /// the offset and direction from the hit to the light's centre): the
-    /// mean over the points of `pattern`. Kept out of [`Tracer::trace`] (it is called
-    /// once per light and hit for all its samples), so that the hard-shadow
-    /// path's registers and frame do not pay for it.
+    /// mean over the points of `pattern`. Kept out of [`Tracer::trace`] (it
+    /// is called once per light and hit for all its samples), so that the
+    /// hard-shadow path's registers and frame do not pay for it.
     #[allow(clippy::too_many_arguments)]
     #[inline(never)]
     fn area_visibility(
@@ -351,9 +351,10 @@ impl Tracer<'_> {
     /// `cos^g` around it; `side` is +1 when the rays leave on the side of the
     /// facing normal `n` (reflection), -1 when they pass through. The first
     /// blurred bounce of a path takes the samples of the gloss pattern
-    /// (regular, or shifted at random); bounces inside that fan take one each
-    /// (the lobe axis, or one jittered direction), so the ray tree does not
-    /// grow as a power of the sample count per bounce. A sampled direction on the wrong side of the surface is
+    /// (regular, or shifted at random); bounces inside that fan take one
+    /// each (the lobe axis, or one jittered direction), so the ray tree does
+    /// not grow as a power of the sample count per bounce. A sampled
+    /// direction on the wrong side of the surface is
     /// mirrored back across the tangent plane rather than dropped, so the
     /// lobe's energy is kept (no darkening near grazing angles). Returns the
     /// mean and the number of rays traced.

@@ -558,15 +558,15 @@ pub fn trace_image(
             finish(all_samples(i, j, probes, scratch, counters), counters)
         })
     } else {
-        // Adaptive: the probes of every pixel first; then the strata only
-        // where they show an edge or a feature (`Probes::needs_strata`).
+        // Adaptive: the probes of every pixel first; then the other samples only
+        // where they show an edge or a feature (`Probes::needs_refining`).
         let mut probes = vec![[glam::DVec3::ZERO; 2]; image.pixels.len()];
         let first = parallel::map_rows(w, &mut probes, &|_| {}, |i, j, scratch, counters| {
             probe(i, j, scratch, counters)
         });
         let probes = Probes::new(&probes, w, h);
         let second = parallel::map_rows(w, &mut image.pixels, progress, |i, j, scratch, counters| {
-            if !probes.needs_strata(i, j, aa.threshold) {
+            if !probes.needs_refining(i, j, aa.threshold) {
                 return finish(probes.mean(i, j), counters);
             }
             finish(all_samples(i, j, probes.at(i, j), scratch, counters), counters)
@@ -608,7 +608,7 @@ impl<'a> Probes<'a> {
             .map(|[a, b]| ProbeRange { lo: a.min(*b), hi: a.max(*b), nan: a.is_nan() || b.is_nan() })
             .collect();
         // Each pixel's range joined with its left and right neighbours'
-        // (the rows of the 3 x 3 neighbourhood, which `needs_strata` joins).
+        // (the rows of the 3 x 3 neighbourhood, which `needs_refining` joins).
         let w = width as usize;
         let rows = (0..own.len())
             .map(|k| {
@@ -648,7 +648,7 @@ impl<'a> Probes<'a> {
     /// test would find (so the same decision, bit for bit, NaN from
     /// infinities included), for a tenth of the work (it was 6% of a 2 x 2
     /// render of the 10,000 spheres).
-    fn needs_strata(&self, i: u32, j: u32, threshold: f64) -> bool {
+    fn needs_refining(&self, i: u32, j: u32, threshold: f64) -> bool {
         let at = |y: u32| y as usize * self.width as usize + i as usize;
         let own = self.own[at(j)];
         let (j0, j1) = (j.saturating_sub(1), (j + 1).min(self.height - 1));
@@ -700,7 +700,7 @@ mod probe_tests {
                 for j in 0..h {
                     for i in 0..w {
                         assert_eq!(
-                            p.needs_strata(i, j, threshold),
+                            p.needs_refining(i, j, threshold),
                             pairwise(&p, i, j, threshold),
                             "{probes:?} {i} {j} {threshold}"
                         );

@@ -179,28 +179,31 @@ impl Lattice {
     /// keep the lattice's spacing).
     #[inline]
     pub fn point(self, k: u32, shift: (f64, f64)) -> (f64, f64) {
-        let n = self.count as u64;
-        let row = k as u64 * self.generator as u64 % n;
-        let wrap = |x: f64| if x >= 1.0 { x - 1.0 } else { x };
-        let inv = 1.0 / self.count as f64;
-        (wrap((k as f64 + 0.5) * inv + shift.0), wrap((row as f64 + 0.5) * inv + shift.1))
+        let row = (k as u64 * self.generator as u64 % self.count as u64) as u32;
+        self.place(k, row, shift)
     }
 
     /// Every point in order, as [`Lattice::point`] gives them (bit for bit;
     /// tested), stepping the row by `g` instead of a division per point.
     #[inline]
     pub fn points(self, shift: (f64, f64)) -> impl Iterator<Item = (f64, f64)> {
-        let inv = 1.0 / self.count as f64;
-        let wrap = |x: f64| if x >= 1.0 { x - 1.0 } else { x };
         let mut row = 0;
         (0..self.count).map(move |k| {
-            let p = (wrap((k as f64 + 0.5) * inv + shift.0), wrap((row as f64 + 0.5) * inv + shift.1));
+            let p = self.place(k, row, shift);
             row += self.generator;
             if row >= self.count {
                 row -= self.count;
             }
             p
         })
+    }
+
+    /// The point in column `k` and row `row`, moved by `shift` on the torus.
+    #[inline(always)]
+    fn place(self, k: u32, row: u32, shift: (f64, f64)) -> (f64, f64) {
+        let inv = 1.0 / self.count as f64;
+        let wrap = |x: f64| if x >= 1.0 { x - 1.0 } else { x };
+        (wrap((k as f64 + 0.5) * inv + shift.0), wrap((row as f64 + 0.5) * inv + shift.1))
     }
 
     /// The point nearest to `(x, y)` (unshifted; the first one on a tie).
@@ -244,7 +247,7 @@ fn best_generator(count: u32) -> u32 {
         }
         tied.push(g);
     }
-    // Among them the most even spread, then the smallest generator.
+    // Among them the most even spread.
     let spread = |g: u64| shortest_squared(n, g);
     let widest = tied.iter().map(|&g| spread(g)).max().unwrap_or(0);
     tied.retain(|&g| spread(g) == widest);
@@ -254,6 +257,7 @@ fn best_generator(count: u32) -> u32 {
     // the pixel's reflections) has the smaller error on edges at every
     // angle, as measured by coverage of random half-planes.
     let discrepancy = |g: u64| centred_discrepancy_squared(Lattice { count, generator: g as u32 });
+    // Then the smallest generator (the first of equal discrepancy).
     let mut choice = (f64::INFINITY, 1);
     for &g in &tied {
         let d = discrepancy(g);
@@ -266,7 +270,7 @@ fn best_generator(count: u32) -> u32 {
 
 /// Hickernell's centred L2 discrepancy of the lattice's points, squared.
 fn centred_discrepancy_squared(pattern: Lattice) -> f64 {
-    let points: Vec<[f64; 2]> = (0..pattern.count()).map(|k| pattern.point(k, (0.0, 0.0)).into()).collect();
+    let points: Vec<[f64; 2]> = pattern.points((0.0, 0.0)).map(Into::into).collect();
     let n = points.len() as f64;
     let single = |p: &[f64; 2]| {
         p.iter().map(|&x| 1.0 + 0.5 * (x - 0.5).abs() - 0.5 * (x - 0.5).powi(2)).product::<f64>()

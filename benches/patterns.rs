@@ -1,18 +1,20 @@
 //! How well a sample pattern measures a pixel's coverage by an edge: the
 //! RMS error of the fraction of a pattern's points inside random half-planes
 //! that cross the unit square, against the exact area, for the renderer's
-//! pattern (`render::sampling::Lattice`, regular and shifted at random) and
-//! for the `m x m` grid of strata it replaced (stratum centres, and one
-//! uniform point per stratum). Two sets of edges: every angle, and within 6
+//! pattern (`render::sampling::Pattern`, regular and shifted at random),
+//! for the rank-1 lattice it is made of except at the searched counts (2 x 2
+//! to 4 x 4), and for the `m x m` grid of strata it replaced (stratum
+//! centres, and one uniform point per stratum). Two sets of edges: every angle, and within 6
 //! degrees of an axis (floors, horizons, boxes, checkerboards).
 //!
 //! Run: `cargo bench --bench patterns` (200,000 edges per set; the jittered
 //! patterns are drawn afresh for each edge). The table is quoted in
 //! `docs/performance.md`, "Sampling patterns". Without `--bench` (as `cargo
 //! test --all-targets` runs it) it measures 4,000 edges and checks that the
-//! lattice beats the grid on edges near an axis.
+//! pattern beats the grid on edges near an axis, and that the searched
+//! patterns beat the lattice at every angle without losing near the axes.
 
-use scenetool::render::sampling::{self, Lattice, Rng};
+use scenetool::render::sampling::{self, Pattern, Rng};
 
 /// A half-plane `n . p < c` crossing the unit square, and its area inside.
 struct Edge {
@@ -70,27 +72,37 @@ fn clipped_area(n: (f64, f64), c: f64) -> f64 {
 
 /// The patterns compared, each of `m²` points.
 #[derive(Clone, Copy)]
-enum Pattern {
+enum Candidate {
     GridCentres,
     GridJittered,
+    Renderer,
+    RendererShifted,
     Lattice,
     LatticeShifted,
 }
 
-impl Pattern {
-    const ALL: [Pattern; 4] =
-        [Pattern::GridCentres, Pattern::Lattice, Pattern::GridJittered, Pattern::LatticeShifted];
+impl Candidate {
+    const ALL: [Candidate; 6] = [
+        Candidate::GridCentres,
+        Candidate::Renderer,
+        Candidate::Lattice,
+        Candidate::GridJittered,
+        Candidate::RendererShifted,
+        Candidate::LatticeShifted,
+    ];
 
     fn name(self) -> &'static str {
         match self {
-            Pattern::GridCentres => "grid, centres",
-            Pattern::Lattice => "lattice",
-            Pattern::GridJittered => "grid, jittered",
-            Pattern::LatticeShifted => "lattice, shifted",
+            Candidate::GridCentres => "grid, centres",
+            Candidate::Renderer => "pattern",
+            Candidate::Lattice => "lattice",
+            Candidate::GridJittered => "grid, jittered",
+            Candidate::RendererShifted => "pattern, shifted",
+            Candidate::LatticeShifted => "lattice, shifted",
         }
     }
 
-    fn points(self, m: u32, lattice: Lattice, rng: &mut Rng) -> Vec<(f64, f64)> {
+    fn points(self, m: u32, rng: &mut Rng) -> Vec<(f64, f64)> {
         let grid = |jitter: bool, rng: &mut Rng| -> Vec<(f64, f64)> {
             let mut points = Vec::with_capacity((m * m) as usize);
             for b in 0..m {
@@ -101,26 +113,28 @@ impl Pattern {
             }
             points
         };
+        let pattern = match self {
+            Candidate::Lattice | Candidate::LatticeShifted => Pattern::lattice(m * m),
+            _ => Pattern::new(m * m),
+        };
         match self {
-            Pattern::GridCentres => grid(false, rng),
-            Pattern::GridJittered => grid(true, rng),
-            Pattern::Lattice => (0..lattice.count()).map(|k| lattice.point(k, (0.0, 0.0))).collect(),
-            Pattern::LatticeShifted => {
-                let shift = sampling::shift(true, rng);
-                (0..lattice.count()).map(|k| lattice.point(k, shift)).collect()
+            Candidate::GridCentres => grid(false, rng),
+            Candidate::GridJittered => grid(true, rng),
+            Candidate::Renderer | Candidate::Lattice => pattern.points((0.0, 0.0)).collect(),
+            Candidate::RendererShifted | Candidate::LatticeShifted => {
+                pattern.points(sampling::shift(true, rng)).collect()
             }
         }
     }
 
     fn random(self) -> bool {
-        matches!(self, Pattern::GridJittered | Pattern::LatticeShifted)
+        matches!(self, Candidate::GridJittered | Candidate::RendererShifted | Candidate::LatticeShifted)
     }
 }
 
 /// RMS coverage error of `pattern` with `m²` points over `edges`.
-fn rms_error(pattern: Pattern, m: u32, edges: &[Edge], rng: &mut Rng) -> f64 {
-    let lattice = Lattice::new(m * m);
-    let fixed = (!pattern.random()).then(|| pattern.points(m, lattice, rng));
+fn rms_error(pattern: Candidate, m: u32, edges: &[Edge], rng: &mut Rng) -> f64 {
+    let fixed = (!pattern.random()).then(|| pattern.points(m, rng));
     let squares: f64 = edges
         .iter()
         .map(|e| {
@@ -128,7 +142,7 @@ fn rms_error(pattern: Pattern, m: u32, edges: &[Edge], rng: &mut Rng) -> f64 {
             let points = match &fixed {
                 Some(p) => p,
                 None => {
-                    drawn = pattern.points(m, lattice, rng);
+                    drawn = pattern.points(m, rng);
                     &drawn
                 }
             };
@@ -145,28 +159,35 @@ fn main() {
     let mut rng = Rng::new(2026, 12, 14);
     let all = edges(count, None, &mut rng);
     let axial = edges(count, Some(6f64.to_radians()), &mut rng);
-    let sizes: &[u32] = if bench { &[2, 3, 4, 8, 16] } else { &[4, 8] };
+    let sizes: &[u32] = if bench { &[2, 3, 4, 5, 8, 16] } else { &[2, 3, 4, 8] };
     println!("RMS coverage error over {count} random edges: every angle / within 6 degrees of an axis\n");
     print!("| samples |");
-    for p in Pattern::ALL {
+    for p in Candidate::ALL {
         print!(" {} |", p.name());
     }
-    println!("\n|---|{}", "---|".repeat(Pattern::ALL.len()));
+    println!("\n|---|{}", "---|".repeat(Candidate::ALL.len()));
     let mut failures = Vec::new();
     for &m in sizes {
         print!("| {m} x {m} |");
-        let mut axial_errors = Vec::new();
-        for p in Pattern::ALL {
+        let mut errors = Vec::new();
+        for p in Candidate::ALL {
             let (a, b) = (rms_error(p, m, &all, &mut rng), rms_error(p, m, &axial, &mut rng));
-            axial_errors.push(b);
+            errors.push((a, b));
             print!(" {a:.4} / {b:.4} |");
         }
         println!();
-        // The reason for the lattice: near an axis it resolves N steps, the
-        // grid m (regular: index 0 grid, 1 lattice; jittered: 2 and 3).
-        if axial_errors[1] >= 0.6 * axial_errors[0] || axial_errors[3] >= axial_errors[2] {
-            failures.push(m);
+        // The reason for one point per row and column: near an axis it
+        // resolves N steps, the grid m (in `ALL` order: regular grid 0,
+        // pattern 1; jittered grid 3, shifted pattern 4).
+        if errors[1].1 >= 0.6 * errors[0].1 || errors[4].1 >= errors[3].1 {
+            failures.push(format!("the pattern does not beat the grid near the axes at {m} x {m}"));
+        }
+        // The reason for the searched rows (`sampling::SEARCHED`): less
+        // error than the lattice (2) at every angle, as much near the axes.
+        let searched = Pattern::new(m * m) != Pattern::lattice(m * m);
+        if searched && (errors[1].0 > 0.95 * errors[2].0 || errors[1].1 > 1.03 * errors[2].1) {
+            failures.push(format!("the searched pattern does not beat the lattice at {m} x {m}"));
         }
     }
-    assert!(failures.is_empty(), "the lattice does not beat the grid near the axes at m = {failures:?}");
+    assert!(failures.is_empty(), "{failures:?}");
 }

@@ -606,8 +606,8 @@ fn anti_aliasing_ramps_an_edge_over_one_pixel() {
     let scene = edge_scene();
     let off = render_aa(&scene, 1, false, AaMode::Full, None).image;
     assert_eq!((off.get(9, 5)[0], off.get(10, 5)[0]), (0.0, 1.0), "without AA the edge is a step");
-    // The 16 points of the 4 x 4 pattern (a lattice: docs/renderer.md) lie
-    // in columns of their own, at x = 10 + (k + 1/2) / 16 in column 10: 11
+    // The 16 points of the 4 x 4 pattern (docs/renderer.md) lie in columns
+    // of their own, at x = 10 + (k + 1/2) / 16 in column 10: 11
     // of them right of 10.3, so the pixel is 11/16 = 0.6875 (it is 0.7
     // covered; a 4 x 4 grid of strata would give 0.75).
     let full = render_aa(&scene, 4, false, AaMode::Full, None);
@@ -618,8 +618,8 @@ fn anti_aliasing_ramps_an_edge_over_one_pixel() {
         );
     }
     assert_eq!(full.stats.rays.primary, 16 * 16 * 16);
-    // Adaptive: the same image. The probes (points 3 and 11, at x = 10.219
-    // and 10.719 in column 10) lie on both sides of the edge, so column 10
+    // Adaptive: the same image. The probes (points 4 and 14, at x = 10.281
+    // and 10.906 in column 10) lie on both sides of the edge, so column 10
     // is refined, and columns 9 and 11, whose probes differ from one of
     // column 10's: two probes per pixel, then the other 14 points for each
     // of 48 pixels.
@@ -637,15 +637,15 @@ fn strip_scene(x0: f64, x1: f64) -> Scene {
 }
 
 /// A strip narrower than a quarter of its pixel, off the pixel's centre,
-/// is found: one probe (x = 10.719 with 4 x 4 samples) lies on it and the
-/// other (x = 10.219) does not.
+/// is found: one probe (x = 10.906 with 4 x 4 samples) lies on it and the
+/// other (x = 10.281) does not.
 #[test]
 fn adaptive_anti_aliasing_refines_a_feature_between_a_pixels_corners() {
     use scenetool::render::AaMode;
-    let scene = strip_scene(10.65, 10.8);
+    let scene = strip_scene(10.85, 10.97);
     let full = render_aa(&scene, 4, false, AaMode::Full, None);
-    // Three of the 16 points (x = 10 + 10.5/16, 11.5/16, 12.5/16) are white.
-    assert!((0..16).all(|y| full.image.get(10, y)[0] == 0.1875));
+    // Two of the 16 points (x = 10 + 14.5/16, 15.5/16) are white.
+    assert!((0..16).all(|y| full.image.get(10, y)[0] == 0.125));
     let adaptive = render_aa(&scene, 4, false, AaMode::Adaptive, None);
     assert_eq!(adaptive.image, full.image);
     // Column 10's probes differ from each other and from its neighbours'.

@@ -123,7 +123,7 @@ pub struct Tracer<'w> {
     pub world: &'w World,
     pub max_depth: u32,
     /// Soft shadows: the pattern of each light's disk, and jitter.
-    pub soft_shadows: Option<(super::sampling::Lattice, bool)>,
+    pub soft_shadows: Option<(super::sampling::Pattern, bool)>,
     /// The streams of soft shadows and glossy lobes: the render's seed
     /// (see [`super::sampling`]) `^ 0x005e_ed0f_9a7e`.
     pub streams: super::sampling::SeedStreams,
@@ -131,7 +131,7 @@ pub struct Tracer<'w> {
     pub blur_reflection: Option<bool>,
     pub blur_refraction: Option<bool>,
     /// The pattern of glossy samples at the first blurred bounce of a path.
-    pub gloss: super::sampling::Lattice,
+    pub gloss: super::sampling::Pattern,
     /// `--no-skip`: trace what the skips avoid (see [`super::plan`]) and
     /// weight it by its zero coefficient. That work draws from a copy of
     /// the sample's random stream, so the samples that count draw the same
@@ -311,7 +311,7 @@ impl Tracer<'_> {
         &self,
         index: usize,
         light: &PointLight,
-        (pattern, jitter): (super::sampling::Lattice, bool),
+        (pattern, jitter): (super::sampling::Pattern, bool),
         from: &Shading,
         to: DVec3,
         l: DVec3,
@@ -400,7 +400,7 @@ impl Tracer<'_> {
         scratch: &mut Scratch,
         counters: &mut Counters,
     ) -> (DVec3, u64) {
-        let pattern = if scratch.fanned { super::sampling::Lattice::new(1) } else { self.gloss };
+        let pattern = if scratch.fanned { super::sampling::Pattern::new(1) } else { self.gloss };
         let count = pattern.count();
         let was = scratch.fanned;
         scratch.fanned = true;

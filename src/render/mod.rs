@@ -90,7 +90,7 @@ pub struct RenderSettings {
 /// visibility is the mean over samples on its disk facing the point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SoftShadows {
-    /// Shadow rays per light (the points of a [`sampling::Lattice`]).
+    /// Shadow rays per light (the points of a [`sampling::Pattern`]).
     pub samples: u32,
     pub jitter: bool,
 }
@@ -102,7 +102,7 @@ pub struct DepthOfField {
     pub lens_diameter: f64,
     /// Distance of the plane in focus beyond the view plane.
     pub focus_distance: f64,
-    /// Lens samples per pixel sample (the points of a [`sampling::Lattice`]).
+    /// Lens samples per pixel sample (the points of a [`sampling::Pattern`]).
     pub samples: u32,
     pub jitter: bool,
 }
@@ -119,7 +119,7 @@ impl DepthOfField {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AntiAliasing {
     /// n for n x n (n²) samples per pixel, the points of a
-    /// [`sampling::Lattice`]; 1 = one sample at the pixel centre.
+    /// [`sampling::Pattern`]; 1 = one sample at the pixel centre.
     pub samples: u32,
     /// The pixel's pattern shifted by one uniformly random offset (on the
     /// torus) instead of the regular pattern.
@@ -444,11 +444,11 @@ pub fn trace_image(
     let tracer = integrator::Tracer {
         world,
         max_depth: settings.max_depth,
-        soft_shadows: settings.soft_shadows.map(|s| (sampling::Lattice::new(s.samples), s.jitter)),
+        soft_shadows: settings.soft_shadows.map(|s| (sampling::Pattern::new(s.samples), s.jitter)),
         streams: sampling::SeedStreams::new(settings.seed ^ 0x005e_ed0f_9a7e),
         blur_reflection: settings.blurred_reflection,
         blur_refraction: settings.blurred_refraction,
-        gloss: sampling::Lattice::new(settings.gloss_samples),
+        gloss: sampling::Pattern::new(settings.gloss_samples),
         no_skip: settings.no_skip,
     };
     let camera = world.camera;
@@ -463,7 +463,7 @@ pub fn trace_image(
     let vp = &world.viewport;
     let dof = settings.depth_of_field.filter(|d| d.lens_diameter > 0.0 || settings.no_skip).map(|d| {
         let ez = vp.eye_vcs.z;
-        (d, 1.0 + d.focus_distance / ez.abs(), sampling::Lattice::new(d.samples))
+        (d, 1.0 + d.focus_distance / ez.abs(), sampling::Pattern::new(d.samples))
     });
     let basis = vp.basis();
     // One pixel sample (window point s, t): a pinhole ray, or the mean over
@@ -495,9 +495,9 @@ pub fn trace_image(
             sample_window(s, t, pixel_index(i, j), index, scratch, counters)
         };
     // A pixel's pattern: the n² points of a lattice (see
-    // `sampling::Lattice`), with jitter shifted by one random offset per
+    // `sampling::Pattern`), with jitter shifted by one random offset per
     // pixel.
-    let pattern = sampling::Lattice::new(n * n);
+    let pattern = sampling::Pattern::new(n * n);
     let pixel_shift =
         |i: u32, j: u32| sampling::shift(aa.jitter, &mut aa_streams.pixel(pixel_index(i, j)).sample(0));
     // Sample `k` of pixel (i, j), at `(da, db)` in the pixel.

@@ -138,32 +138,65 @@ mod tests {
     }
 }
 
-/// The sample pattern of every sampled effect: a rank-1 lattice of `count`
-/// points over `[0, 1)²`, point `k` at `((k + 1/2) / N, ((k g mod N) + 1/2) / N)`
-/// (Korobov's construction). A lattice is a regular pattern, but unlike an
-/// `m x m` grid every point has its own column and its own row, so an edge
-/// close to horizontal or vertical (most edges in a picture: floors,
-/// horizons, boxes, checkerboards) is resolved in `N`, not `m`, steps. On
-/// the showcase at 8 x 8 pixel samples the RMSE fell from 0.0065 (grid) to
-/// 0.0022 (`docs/performance.md`).
+/// The sample pattern of every sampled effect: `count` points over
+/// `[0, 1)²`, point `k` at `((k + 1/2) / N, (row(k) + 1/2) / N)`, where `row`
+/// is a permutation of `0..N`. Unlike an `m x m` grid every point has its
+/// own column and its own row, so an edge close to horizontal or vertical
+/// (most edges in a picture: floors, horizons, boxes, checkerboards) is
+/// resolved in `N`, not `m`, steps. On the showcase at 8 x 8 pixel samples
+/// the RMSE fell from 0.0065 (grid) to 0.0022 (`docs/performance.md`).
 ///
-/// The generator `g` maximises Zaremba's index, the smallest
-/// `max(1, |h1|) max(1, |h2|)` over the non-zero dual vectors
-/// (`h1 + g h2 = 0 mod N`): the figure of merit of a lattice for edges and
-/// other features along the axes. Ties go to the longer shortest vector (the
-/// more even spread), then to the lower centred discrepancy, then to the
-/// smaller `g`.
+/// The rows are those of a rank-1 lattice, `row(k) = k g mod N` (Korobov's
+/// construction), except for the few counts of [`SEARCHED`]. The generator
+/// `g` maximises Zaremba's index, the smallest `max(1, |h1|) max(1, |h2|)`
+/// over the non-zero dual vectors (`h1 + g h2 = 0 mod N`): the figure of
+/// merit of a lattice for edges and other features along the axes. Ties go
+/// to the longer shortest vector (the more even spread), then to the lower
+/// centred discrepancy, then to the smaller `g`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Lattice {
+pub struct Pattern {
     count: u32,
-    generator: u32,
+    rows: Rows,
 }
 
-impl Lattice {
-    /// The lattice of `count` points (at least one).
-    pub fn new(count: u32) -> Lattice {
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Rows {
+    /// `row(k) = k g mod N`.
+    Lattice { generator: u32 },
+    /// `row(k) = rows[k]`.
+    Searched(&'static [u16]),
+}
+
+/// Rows searched for 9 and 16 points (3 x 3 and 4 x 4 pixel samples) by
+/// `scripts/search-patterns.py`: from the lattice, row swaps that lower the
+/// RMS coverage error over random half-planes at every angle (and over
+/// random checkerboards), with the error near the axes held at the
+/// lattice's. Few points leave a lattice little choice: on fresh random
+/// edges at every angle these have 10% less error than the lattice (within
+/// 2-3% of the grid's), near the axes the same, on checkerboards 3-4% less,
+/// and shifted at random (jitter) no more (`cargo bench --bench patterns`).
+/// At 2 x 2 the searched pattern's probes (below) are no longer on the
+/// diagonal, and the Whitted scene's adaptive renders got worse; from 25
+/// points on the search gained less on edges, and images got worse
+/// (`docs/performance.md`, "Searched patterns").
+const SEARCHED: [&[u16]; 2] =
+    [&[6, 1, 4, 8, 2, 5, 0, 7, 3], &[10, 2, 14, 7, 4, 12, 0, 8, 13, 3, 9, 5, 15, 1, 11, 6]];
+
+impl Pattern {
+    /// The pattern of `count` points (at least one).
+    pub fn new(count: u32) -> Pattern {
         let count = count.max(1);
-        Lattice { count, generator: best_generator(count) }
+        match SEARCHED.iter().find(|rows| rows.len() == count as usize) {
+            Some(rows) => Pattern { count, rows: Rows::Searched(rows) },
+            None => Pattern::lattice(count),
+        }
+    }
+
+    /// The lattice of `count` points, for the counts of [`SEARCHED`] too
+    /// (what their rows are measured against).
+    pub fn lattice(count: u32) -> Pattern {
+        let count = count.max(1);
+        Pattern { count, rows: Rows::Lattice { generator: best_generator(count) } }
     }
 
     /// The number of points.
@@ -176,25 +209,35 @@ impl Lattice {
     /// pattern with a zero shift; with jitter, one uniform random shift per
     /// pattern (Cranley and Patterson's rotation: every point is then
     /// uniform over the square, so the estimate is unbiased, and the points
-    /// keep the lattice's spacing).
+    /// keep their spacing).
     #[inline]
     pub fn point(self, k: u32, shift: (f64, f64)) -> (f64, f64) {
-        let row = (k as u64 * self.generator as u64 % self.count as u64) as u32;
+        let row = match self.rows {
+            Rows::Lattice { generator } => (k as u64 * generator as u64 % self.count as u64) as u32,
+            Rows::Searched(rows) => rows[k as usize] as u32,
+        };
         self.place(k, row, shift)
     }
 
-    /// Every point in order, as [`Lattice::point`] gives them (bit for bit;
-    /// tested), stepping the row by `g` instead of a division per point.
+    /// Every point in order, as [`Pattern::point`] gives them (bit for bit;
+    /// tested); a lattice's row is stepped by `g` instead of a division per
+    /// point.
     #[inline]
     pub fn points(self, shift: (f64, f64)) -> impl Iterator<Item = (f64, f64)> {
-        let mut row = 0;
+        let mut next = 0;
         (0..self.count).map(move |k| {
-            let p = self.place(k, row, shift);
-            row += self.generator;
-            if row >= self.count {
-                row -= self.count;
-            }
-            p
+            let row = match self.rows {
+                Rows::Lattice { generator } => {
+                    let row = next;
+                    next += generator;
+                    if next >= self.count {
+                        next -= self.count;
+                    }
+                    row
+                }
+                Rows::Searched(rows) => rows[k as usize] as u32,
+            };
+            self.place(k, row, shift)
         })
     }
 
@@ -220,18 +263,18 @@ impl Lattice {
 /// mode's probes): the ones nearest to `(1/4, 1/4)` and `(3/4, 3/4)`, half a
 /// pixel apart on the diagonal (distinct for every pattern of at least four
 /// points; tested).
-pub fn probe_points(pattern: Lattice) -> [u32; 2] {
+pub fn probe_points(pattern: Pattern) -> [u32; 2] {
     [pattern.nearest(0.25, 0.25), pattern.nearest(0.75, 0.75)]
 }
 
 /// The shift of one pattern: none for the regular pattern, one uniform
-/// random offset with jitter (see [`Lattice::point`]).
+/// random offset with jitter (see [`Pattern::point`]).
 #[inline]
 pub fn shift(jitter: bool, rng: &mut Rng) -> (f64, f64) {
     if jitter { (rng.next_f64(), rng.next_f64()) } else { (0.0, 0.0) }
 }
 
-/// The generator of [`Lattice::new`]'s choice for `count` points.
+/// The lattice generator of [`Pattern::new`]'s choice for `count` points.
 fn best_generator(count: u32) -> u32 {
     if count <= 2 {
         return 1;
@@ -256,7 +299,8 @@ fn best_generator(count: u32) -> u32 {
     // the one of lower centred discrepancy (Hickernell's, invariant under
     // the pixel's reflections) has the smaller error on edges at every
     // angle, as measured by coverage of random half-planes.
-    let discrepancy = |g: u64| centred_discrepancy_squared(Lattice { count, generator: g as u32 });
+    let discrepancy =
+        |g: u64| centred_discrepancy_squared(Pattern { count, rows: Rows::Lattice { generator: g as u32 } });
     // Then the smallest generator (the first of equal discrepancy).
     let mut choice = (f64::INFINITY, 1);
     for &g in &tied {
@@ -269,7 +313,7 @@ fn best_generator(count: u32) -> u32 {
 }
 
 /// Hickernell's centred L2 discrepancy of the lattice's points, squared.
-fn centred_discrepancy_squared(pattern: Lattice) -> f64 {
+fn centred_discrepancy_squared(pattern: Pattern) -> f64 {
     let points: Vec<[f64; 2]> = pattern.points((0.0, 0.0)).map(Into::into).collect();
     let n = points.len() as f64;
     let single = |p: &[f64; 2]| {
@@ -426,7 +470,7 @@ mod disk_tests {
 }
 
 #[cfg(test)]
-mod lattice_tests {
+mod pattern_tests {
     use super::*;
 
     #[test]
@@ -434,10 +478,8 @@ mod lattice_tests {
         // The choices of a brute-force search (every generator, Zaremba's
         // index by every dual vector, then the rules of `best_generator`),
         // done independently in Python when the rule was chosen.
-        let chosen: Vec<(u32, u32)> = [4, 9, 16, 25, 36, 49, 64, 100, 144, 256]
-            .iter()
-            .map(|&n| (n, Lattice::new(n).generator))
-            .collect();
+        let chosen: Vec<(u32, u32)> =
+            [4, 9, 16, 25, 36, 49, 64, 100, 144, 256].iter().map(|&n| (n, best_generator(n))).collect();
         assert_eq!(
             chosen,
             [
@@ -459,7 +501,7 @@ mod lattice_tests {
     fn every_point_has_a_column_and_a_row_of_its_own() {
         // So an edge along an axis is resolved in N steps, not sqrt(N).
         for count in (1..=300).chain((2..=64).map(|n| n * n)) {
-            let pattern = Lattice::new(count);
+            let pattern = Pattern::new(count);
             assert_eq!(pattern.count(), count);
             let (mut columns, mut rows) = (vec![false; count as usize], vec![false; count as usize]);
             for k in 0..count {
@@ -473,7 +515,7 @@ mod lattice_tests {
 
     #[test]
     fn shifted_points_stay_in_the_square_and_keep_their_spacing() {
-        let pattern = Lattice::new(64);
+        let pattern = Pattern::new(64);
         let mut rng = Rng::new(5, 0, 0);
         for _ in 0..100 {
             let shift = super::shift(true, &mut rng);
@@ -491,7 +533,7 @@ mod lattice_tests {
     #[test]
     fn probes_are_two_points_half_a_pixel_apart_on_the_diagonal() {
         for n in 2..=64u32 {
-            let pattern = Lattice::new(n * n);
+            let pattern = Pattern::new(n * n);
             let [a, b] = probe_points(pattern);
             assert_ne!(a, b, "{n} x {n}");
             let ((ax, ay), (bx, by)) = (pattern.point(a, (0.0, 0.0)), pattern.point(b, (0.0, 0.0)));
@@ -506,7 +548,7 @@ mod lattice_tests {
     fn stepping_through_the_points_gives_each_point_bit_for_bit() {
         let mut rng = Rng::new(9, 0, 0);
         for count in [1, 2, 3, 7, 16, 64, 100, 257, 4096] {
-            let pattern = Lattice::new(count);
+            let pattern = Pattern::new(count);
             for shift in [(0.0, 0.0), super::shift(true, &mut rng), (0.999_999_999, 0.5)] {
                 let stepped: Vec<(u64, u64)> =
                     pattern.points(shift).map(|(x, y)| (x.to_bits(), y.to_bits())).collect();

@@ -75,6 +75,18 @@ pub enum Top {
     Csg(u32),
 }
 
+/// A bounded object as the closest-hit walks of the scene BVH and the
+/// octree test it. An untransformed sphere (the bulk of a large scene)
+/// carries its centre and radius, so its test reads this one record where
+/// it would otherwise go through the object's `Top`, its `Leaf` (a record
+/// of 504 bytes), and the leaf's transform and shape tags; the test is
+/// [`Geom::first`]'s, on the same values, so it finds the same hit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Probe {
+    Sphere { c: DVec3, r: f64, leaf: u32 },
+    Top(Top),
+}
+
 /// What kind of surface a primitive is, for [`World::own_blocker`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Shell {
@@ -109,6 +121,11 @@ pub struct World {
     /// leaf's range indexes), resolved once so a ray does not go through
     /// `order`, `bounded` and `objects` for every object it tests.
     pub bvh_tops: Vec<Top>,
+    /// `bvh_tops` as the closest-hit walk tests them.
+    pub bvh_probes: Vec<Probe>,
+    /// Per object of the octree (an index into `bounded`), as its
+    /// closest-hit walk tests it; empty without an octree.
+    pub octree_probes: Vec<Probe>,
     /// Which build of [`World::intersect`] and [`World::transmission`]
     /// runs: the scene BVH's box tests in two SSE2 halves ([`F64x2x2`]) or
     /// in one AVX register (`F64x4`), with the same decisions (see
@@ -545,7 +562,19 @@ impl World {
             // own box, four at a time, before its (far dearer) surface test.
             (Bvh::build_with(&boxes, Leaves::SINGLE), SceneAccel::Bvh)
         };
-        let bvh_tops = bvh.order.iter().map(|&i| objects[bounded[i as usize] as usize]).collect();
+        let bvh_tops: Vec<Top> = bvh.order.iter().map(|&i| objects[bounded[i as usize] as usize]).collect();
+        let probe = |top: &Top| match *top {
+            Top::Leaf(l) => match (&leaves[l as usize].geom, &leaves[l as usize].xf) {
+                (&Geom::Sphere { c, r }, None) => Probe::Sphere { c, r, leaf: l },
+                _ => Probe::Top(*top),
+            },
+            Top::Csg(_) => Probe::Top(*top),
+        };
+        let bvh_probes = bvh_tops.iter().map(probe).collect();
+        let octree_probes = match accel {
+            SceneAccel::Octree(_) => bounded.iter().map(|&o| probe(&objects[o as usize])).collect(),
+            _ => Vec::new(),
+        };
         let lone_top = lone.then(|| (objects[bounded[0] as usize], Some(Node::from_box(&boxes[0]))));
         let top_extent = |top: &Top| match top {
             Top::Leaf(l) => extents[*l as usize],
@@ -601,6 +630,8 @@ impl World {
             buffer_objects,
             own_objects,
             bvh_tops,
+            bvh_probes,
+            octree_probes,
             listed_tops,
             leaves,
             operands,
@@ -677,14 +708,6 @@ impl World {
         let mut best: Option<Hit> = None;
         let mut t_max = t_max;
         let br = box_ray(ray);
-        let mut visit_top = |top: Top, t_max: &mut f64| {
-            if let Some(h) = self.hit_top(top, ray, t_min, *t_max, scratch) {
-                *t_max = h.t;
-                best = Some(h);
-            }
-            false
-        };
-        let mut visit = |object: u32, t_max: &mut f64| visit_top(self.objects[object as usize], t_max);
         match &self.accel {
             // The leaf steps are inlined by force: left to LLVM, the AVX
             // build called them (whitted's trace 796 -> 716 ms inlined).
@@ -694,14 +717,17 @@ impl World {
                 t_max,
                 #[inline(always)]
                 |first, end, t_max| {
-                    for &top in &self.bvh_tops[first..end] {
-                        visit_top(top, t_max);
+                    for probe in &self.bvh_probes[first..end] {
+                        if let Some(h) = self.hit_probe(probe, ray, t_min, *t_max, scratch) {
+                            *t_max = h.t;
+                            best = Some(h);
+                        }
                     }
                     false
                 },
             ),
             SceneAccel::Octree(tree) => {
-                // `visit` holds `scratch`, and the traversal needs its
+                // The leaf step holds `scratch`, and the traversal needs its
                 // mailbox: the same step with the mailbox taken out.
                 let mut mailbox = std::mem::take(&mut scratch.octree_mailbox);
                 tree.traverse::<L>(
@@ -711,8 +737,8 @@ impl World {
                     &mut mailbox,
                     #[inline(always)]
                     |i, t_max| {
-                        let top = self.objects[self.bounded[i as usize] as usize];
-                        if let Some(h) = self.hit_top(top, ray, t_min, *t_max, scratch) {
+                        let probe = &self.octree_probes[i as usize];
+                        if let Some(h) = self.hit_probe(probe, ray, t_min, *t_max, scratch) {
                             *t_max = h.t;
                             best = Some(h);
                         }
@@ -724,7 +750,10 @@ impl World {
             SceneAccel::List => {
                 let mut t = t_max;
                 for &object in &self.bounded {
-                    visit(object, &mut t);
+                    if let Some(h) = self.hit_top(self.objects[object as usize], ray, t_min, t, scratch) {
+                        t = h.t;
+                        best = Some(h);
+                    }
                 }
             }
         }
@@ -741,6 +770,24 @@ impl World {
             }
         }
         best
+    }
+
+    #[inline(always)]
+    fn hit_probe(
+        &self,
+        probe: &Probe,
+        ray: &Ray,
+        t_min: f64,
+        t_max: f64,
+        scratch: &mut Scratch,
+    ) -> Option<Hit> {
+        match *probe {
+            Probe::Sphere { c, r, leaf } => {
+                let t = super::geometry::sphere::first(c, r, ray.o, ray.d, t_min, t_max)?;
+                Some(Hit { t, leaf, sub: 0, flip: false })
+            }
+            Probe::Top(top) => self.hit_top(top, ray, t_min, t_max, scratch),
+        }
     }
 
     #[inline(always)]
@@ -899,8 +946,11 @@ impl World {
 
     /// What may block a shadow segment from `from`, `distance` from light
     /// `light`'s centre, to within `radius` of that centre, by the light's
-    /// buffer; `None` when every object must be considered.
-    #[inline]
+    /// buffer; `None` when every object must be considered. Inlined by
+    /// force: left to LLVM, it was called from the integrator or not as
+    /// unrelated code in the closest-hit walks grew or shrank (about 7
+    /// instructions per shadow ray for the call).
+    #[inline(always)]
     pub fn light_blockers(
         &self,
         light: usize,
@@ -1487,7 +1537,7 @@ mod tests {
     }
 
     #[test]
-    fn both_builds_of_the_scene_level_agree_with_the_plain_list() {
+    fn both_builds_of_the_scene_level_and_the_octree_agree_with_the_plain_list() {
         let scene = spheres(2000);
         let dir = Path::new(".");
         let mut wide = World::build_with(&scene, dir, false, Accel::Bvh).unwrap();
@@ -1502,7 +1552,12 @@ mod tests {
         let baseline = answers(&wide, 3000);
         // Bit for bit between the two builds (same operations, no FMA).
         assert_eq!(detected, baseline);
-        for (got, want) in baseline.iter().zip(&list) {
+        // The octree's walk (its spheres tested from their probes too).
+        let octree = World::build_with(&scene, dir, false, Accel::Octree).unwrap();
+        assert!(matches!(octree.accel, SceneAccel::Octree(_)));
+        assert!(octree.octree_probes.iter().all(|p| matches!(p, Probe::Sphere { .. })));
+        let octree = answers(&octree, 3000);
+        for (got, want) in baseline.iter().chain(&octree).zip(list.iter().chain(&list)) {
             // The same nearest hit as testing every object...
             assert_eq!(got.0, want.0);
             // ...and the same transmission up to the order of the factors.

@@ -141,16 +141,7 @@ impl Geom {
     pub fn first(&self, meshes: &[Mesh], o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, u32)> {
         let ok = |t: f64| t > t_min && t < t_max;
         match self {
-            Geom::Sphere { c, r } => {
-                let (t0, t1) = sphere::line(*c, *r, o, d)?;
-                if ok(t0) {
-                    Some((t0, 0))
-                } else if ok(t1) {
-                    Some((t1, 0))
-                } else {
-                    None
-                }
-            }
+            Geom::Sphere { c, r } => sphere::first(*c, *r, o, d, t_min, t_max).map(|t| (t, 0)),
             Geom::Cuboid { min, max } => {
                 let (e0, e1) = cuboid::line(*min, *max, o, d)?;
                 if ok(e0.0) {

@@ -29,6 +29,22 @@ pub fn line(c: DVec3, r: f64, o: DVec3, d: DVec3) -> Option<(f64, f64)> {
     Some(if t0 <= t1 { (t0, t1) } else { (t1, t0) })
 }
 
+/// The first crossing of the sphere in `(t_min, t_max)` (the closest-hit
+/// test, for [`super::Geom::first`] and the scene structures' own sphere
+/// records).
+#[inline(always)]
+pub fn first(c: DVec3, r: f64, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<f64> {
+    let ok = |t: f64| t > t_min && t < t_max;
+    let (t0, t1) = line(c, r, o, d)?;
+    if ok(t0) {
+        Some(t0)
+    } else if ok(t1) {
+        Some(t1)
+    } else {
+        None
+    }
+}
+
 /// Moves a point computed from `t` onto the sphere (removes the error of `t`).
 #[inline]
 pub fn refine(c: DVec3, r: f64, p: DVec3) -> DVec3 {

@@ -61,12 +61,15 @@ pub struct WideNode<const N: usize, R = f32> {
 pub struct WideRay<L> {
     o: [L; 3],
     inv_d: [L; 3],
+    /// Per axis: index into `WideNode::bounds` of the near plane.
+    near: [usize; 3],
     /// The byte offsets in `WideNode::bounds` of the planes the ray enters
-    /// through (`planes[axis]`, picked by the direction's sign, as in the
-    /// scalar test) and leaves through (`planes[3 + axis]`), worked out
-    /// once per ray: left to LLVM, the offsets were recomputed from the
-    /// signs at every node whenever register pressure rose in the caller
-    /// (8 instructions a node in the scene walk).
+    /// through (`planes[axis]`) and leaves through (`planes[3 + axis]`),
+    /// worked out once per ray, for the `f64` scene walk: left to LLVM,
+    /// its offsets were recomputed from `near` at every node whenever
+    /// register pressure rose in the caller (8 instructions a node on
+    /// spheres-10k). The `f32` mesh walks keep `near`: with the offsets
+    /// there, the 1M-triangle bench's shadow rays ran 3% slower.
     planes: [usize; 6],
 }
 
@@ -79,6 +82,7 @@ impl<L> WideRay<L> {
         WideRay {
             o: r.o.map(L::splat),
             inv_d: r.inv_d.map(L::splat),
+            near: [r.neg[0] & 1, r.neg[1] & 1, r.neg[2] & 1],
             planes: std::array::from_fn(|i| {
                 let (a, far) = (i % 3, i / 3);
                 (3 * ((r.neg[a] & 1) ^ far) + a) * size_of::<[R; N]>()
@@ -129,14 +133,20 @@ impl<const N: usize, R: Real> WideNode<N, R> {
     /// in range, since the exact test is conservative.
     #[inline(always)]
     fn hit<L: NotGreater<N, R>, const ORDERED: bool>(&self, r: &WideRay<L>, t_min: L, t_max: L) -> (u32, L) {
-        let b = (&self.bounds as *const [[[R; N]; 3]; 2]).cast::<u8>();
-        // SAFETY: `r.planes` holds offsets of whole planes inside `bounds`
-        // (`WideRay::new`).
-        let slab = |i: usize| {
-            (L::load(unsafe { &*b.add(r.planes[i]).cast::<[R; N]>() }) - r.o[i % 3]) * r.inv_d[i % 3]
+        let [x0, y0, z0, x1, y1, z1] = if size_of::<R>() == size_of::<f64>() {
+            let b = (&self.bounds as *const [[[R; N]; 3]; 2]).cast::<u8>();
+            // SAFETY: `r.planes` holds offsets of whole planes inside
+            // `bounds` (`WideRay::new`).
+            let slab = |i: usize| {
+                (L::load(unsafe { &*b.add(r.planes[i]).cast::<[R; N]>() }) - r.o[i % 3]) * r.inv_d[i % 3]
+            };
+            [slab(0), slab(1), slab(2), slab(3), slab(4), slab(5)]
+        } else {
+            let b = &self.bounds;
+            let slab = |a: usize, side: usize| (L::load(&b[side][a]) - r.o[a]) * r.inv_d[a];
+            let (nx, ny, nz) = (r.near[0], r.near[1], r.near[2]);
+            [slab(0, nx), slab(1, ny), slab(2, nz), slab(0, 1 - nx), slab(1, 1 - ny), slab(2, 1 - nz)]
         };
-        let (x0, y0, z0) = (slab(0), slab(1), slab(2));
-        let (x1, y1, z1) = (slab(3), slab(4), slab(5));
         let exact_near = || x0.max(y0.max(z0.max(t_min)));
         let far = x1.min(y1.min(z1));
         // The scalar test's `far >= 0 ? far (1 + s) : far (1 - s)` is the

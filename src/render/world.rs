@@ -681,11 +681,21 @@ impl World {
     #[inline(always)]
     pub fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64, scratch: &mut Scratch) -> Option<Hit> {
         match self.isa {
-            Isa::Baseline => self.intersect_in::<F64x2x2>(ray, t_min, t_max, scratch),
+            Isa::Baseline => self.intersect_baseline(ray, t_min, t_max, scratch),
             // SAFETY: `Isa::Avx2` is only chosen where the CPU has AVX2.
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => unsafe { self.intersect_avx2(ray, t_min, t_max, scratch) },
         }
+    }
+
+    /// [`World::intersect_in`] in SSE2 halves, a function of its own like
+    /// the AVX2 build: inlined, the whole walk went into every caller,
+    /// whose own code then grew with every change to it (the 1M-triangle
+    /// bench's primary-ray closure stopped being inlined into its tile
+    /// loop when the sphere probes came in).
+    #[inline(never)]
+    fn intersect_baseline(&self, ray: &Ray, t_min: f64, t_max: f64, scratch: &mut Scratch) -> Option<Hit> {
+        self.intersect_in::<F64x2x2>(ray, t_min, t_max, scratch)
     }
 
     /// [`World::intersect_in`] compiled with AVX2 (all of it: the object

@@ -358,10 +358,13 @@ fn obj_malformed_files_give_errors_with_lines() {
     assert_eq!(line, Some(5), "{message}");
     let (line, message) = obj_error("out_of_range.obj");
     assert_eq!(line, Some(5), "{message}");
-    // tobj panics here in debug builds and fails in release builds: either
-    // way an error naming the file, never a crash.
-    let (_, message) = obj_error("panic.obj");
-    assert!(message.contains("panic.obj"), "{message}");
+    // A texture index before the first `vt`: tobj panics here in debug
+    // builds and reports the index out of bounds in release builds; either
+    // way the geometry is read without it, with a warning naming the file.
+    let imported = import_default(&fixtures().join("obj/panic.obj")).unwrap();
+    assert_eq!(imported.summary.faces, 1);
+    let warning = imported.warnings.iter().find(|d| d.code == "import::attribute_index").expect("a warning");
+    assert!(warning.message.contains("panic.obj:8"), "{}", warning.message);
 }
 
 #[test]

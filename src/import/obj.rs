@@ -115,38 +115,38 @@ fn load_parts(
         })
     }));
     let mut warnings = warnings.into_inner();
+    // The format keeps neither normals nor UVs, so a bad reference to one
+    // must not cost the geometry: read again with positions only.
+    let positions_only = |warnings: &mut Diagnostics, line: Option<usize>, what: String| {
+        warnings.push(warning(
+            "import::attribute_index",
+            format!(
+                "{}{}: {what}; normal and texture indices are ignored (the scene format uses neither)",
+                path.display(),
+                line.map(|l| format!(":{l}")).unwrap_or_default()
+            ),
+        ));
+        let positions_only = strip_attribute_indices(source);
+        let again = RefCell::new(Diagnostics::default());
+        let retried = catch_unwind(AssertUnwindSafe(|| {
+            tobj::load_obj_buf(&mut Cursor::new(positions_only.as_bytes()), &load_options, |lib| {
+                load_mtl(path, &dir, lib, options, &again)
+            })
+        }));
+        warnings.extend(again.into_inner());
+        retried.map(|loaded| loaded.map_err(|e| (positions_only, e)))
+    };
     let (models, materials) = match loaded {
         Ok(Ok((models, materials))) => (models, materials.unwrap_or_default()),
         Ok(Err(e @ (tobj::LoadError::FaceNormalOutOfBounds | tobj::LoadError::FaceTexCoordOutOfBounds))) => {
-            // The format keeps neither normals nor UVs, so a bad reference to
-            // one must not cost the geometry: read again with positions only.
-            let line = locate(
-                source,
-                if e == tobj::LoadError::FaceNormalOutOfBounds {
-                    Problem::NormalIndex
-                } else {
-                    Problem::TexcoordIndex
-                },
-            );
-            warnings.push(warning(
-                "import::attribute_index",
-                format!(
-                    "{}{}: {e}; normal and texture indices are ignored (the scene format uses neither)",
-                    path.display(),
-                    line.map(|l| format!(":{l}")).unwrap_or_default()
-                ),
-            ));
-            let positions_only = strip_attribute_indices(source);
-            let again = RefCell::new(Diagnostics::default());
-            let retried = catch_unwind(AssertUnwindSafe(|| {
-                tobj::load_obj_buf(&mut Cursor::new(positions_only.as_bytes()), &load_options, |lib| {
-                    load_mtl(path, &dir, lib, options, &again)
-                })
-            }));
-            warnings.extend(again.into_inner());
-            match retried {
+            let problem = if e == tobj::LoadError::FaceNormalOutOfBounds {
+                Problem::NormalIndex
+            } else {
+                Problem::TexcoordIndex
+            };
+            match positions_only(&mut warnings, locate(source, problem), e.to_string()) {
                 Ok(Ok((models, materials))) => (models, materials.unwrap_or_default()),
-                Ok(Err(e)) => return Err(tobj_error(path, &positions_only, e)),
+                Ok(Err((text, e))) => return Err(tobj_error(path, &text, e)),
                 Err(_) => return Err(obj_error(path, None, "the OBJ reader failed on this file", None)),
             }
         }
@@ -157,12 +157,28 @@ fn load_parts(
                 .map(|s| s.to_string())
                 .or_else(|| panic.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown".into());
-            return Err(obj_error(
-                path,
-                locate(source, Problem::AnyIndex),
-                format!("the OBJ reader failed on this file ({what})"),
-                Some("this usually means a face index is out of range; check the `f` lines"),
-            ));
+            // tobj's index arithmetic overflows (a panic in debug builds, a
+            // wrapped index and `FaceTexCoordOutOfBounds` in release ones)
+            // on a relative index before the elements it counts back over.
+            // Where positions alone read, it was a normal or texture index:
+            // the warning and the geometry of the release build, in both.
+            let mut retry_warnings = warnings.clone();
+            let what_attribute =
+                format!("a normal or texture index is out of bounds (the OBJ reader failed: {what})");
+            match positions_only(&mut retry_warnings, locate(source, Problem::AnyIndex), what_attribute) {
+                Ok(Ok((models, materials))) => {
+                    warnings = retry_warnings;
+                    (models, materials.unwrap_or_default())
+                }
+                _ => {
+                    return Err(obj_error(
+                        path,
+                        locate(source, Problem::AnyIndex),
+                        format!("the OBJ reader failed on this file ({what})"),
+                        Some("this usually means a face index is out of range; check the `f` lines"),
+                    ));
+                }
+            }
         }
     };
     if scan.skipped_elements > 0 {

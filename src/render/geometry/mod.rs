@@ -72,6 +72,22 @@ pub const EPS_F32: f64 = 1.0 / 524_288.0;
 
 /// (u, v) with `p = (1 - u - v) a + u b + v c`, for a point in the
 /// triangle's plane.
+/// The first of two crossings, nearer first, that lies in `(t_min, t_max)`
+/// (`t` of a crossing by `t_of`): the closest hit of a shape the line
+/// crosses twice.
+#[inline(always)]
+pub fn first_within<T: Copy>(
+    crossings: [T; 2],
+    t_of: impl Fn(T) -> f64,
+    t_min: f64,
+    t_max: f64,
+) -> Option<T> {
+    crossings.into_iter().find(|&c| {
+        let t = t_of(c);
+        t > t_min && t < t_max
+    })
+}
+
 fn barycentric(v: &[DVec3; 3], p: DVec3) -> (f64, f64) {
     let (e1, e2, w) = (v[1] - v[0], v[2] - v[0], p - v[0]);
     let n = e1.cross(e2);
@@ -144,13 +160,7 @@ impl Geom {
             Geom::Sphere { c, r } => sphere::first(*c, *r, o, d, t_min, t_max).map(|t| (t, 0)),
             Geom::Cuboid { min, max } => {
                 let (e0, e1) = cuboid::line(*min, *max, o, d)?;
-                if ok(e0.0) {
-                    Some(e0)
-                } else if ok(e1.0) {
-                    Some(e1)
-                } else {
-                    None
-                }
+                first_within([e0, e1], |e| e.0, t_min, t_max)
             }
             Geom::Rect { x, z, y } => rect::line(*x, *z, *y, o, d).filter(|&t| ok(t)).map(|t| (t, 0)),
             Geom::Triangle { v } => {

@@ -162,19 +162,12 @@ pub fn line(q: &[f64; 10], o: DVec3, d: DVec3) -> Inside {
 
 /// The nearest crossing in `(t_min, t_max)`.
 pub fn first(q: &[f64; 10], o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<f64> {
-    let ok = |t: f64| t > t_min && t < t_max;
     let (t0, t1) = match line(q, o, d) {
         Inside::None | Inside::All => return None,
         Inside::Between(t0, t1) | Inside::Outside(t0, t1) => (t0, t1),
         Inside::Before(t) | Inside::After(t) => (t, t),
     };
-    if ok(t0) {
-        Some(t0)
-    } else if ok(t1) {
-        Some(t1)
-    } else {
-        None
-    }
+    super::first_within([t0, t1], |t| t, t_min, t_max)
 }
 
 #[cfg(test)]

@@ -34,15 +34,8 @@ pub fn line(c: DVec3, r: f64, o: DVec3, d: DVec3) -> Option<(f64, f64)> {
 /// records).
 #[inline(always)]
 pub fn first(c: DVec3, r: f64, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<f64> {
-    let ok = |t: f64| t > t_min && t < t_max;
     let (t0, t1) = line(c, r, o, d)?;
-    if ok(t0) {
-        Some(t0)
-    } else if ok(t1) {
-        Some(t1)
-    } else {
-        None
-    }
+    super::first_within([t0, t1], |t| t, t_min, t_max)
 }
 
 /// Moves a point computed from `t` onto the sphere (removes the error of `t`).

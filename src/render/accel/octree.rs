@@ -96,7 +96,11 @@ type Oct = SplitNode<8, 2>;
 /// multiply it. Tested before the object itself, it spares the exact test
 /// (a division and a square root for a sphere) for most objects of a leaf
 /// the ray passes beside.
+///
+/// A cache line each: at 48 bytes every other box straddled two, and its
+/// address took two instructions to scale rather than a shift.
 #[derive(Clone, Debug, PartialEq)]
+#[repr(align(64))]
 struct ObjectBox {
     planes: [f64; 6],
 }

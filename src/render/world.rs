@@ -736,20 +736,27 @@ impl World {
                     false
                 },
             ),
-            SceneAccel::Octree(tree) => tree.traverse::<L>(
-                &br,
-                t_min,
-                t_max,
-                #[inline(always)]
-                |i, t_max| {
-                    let probe = &self.octree_probes[i as usize];
-                    if let Some(h) = self.hit_probe(probe, ray, t_min, *t_max, scratch) {
-                        *t_max = h.t;
-                        best = Some(h);
-                    }
-                    false
-                },
-            ),
+            SceneAccel::Octree(tree) => {
+                // The leaf step holds `scratch`, and the traversal needs its
+                // mailbox: the same step with the mailbox taken out.
+                let mut mailbox = std::mem::take(&mut scratch.octree_mailbox);
+                tree.traverse::<L>(
+                    &br,
+                    t_min,
+                    t_max,
+                    &mut mailbox,
+                    #[inline(always)]
+                    |i, t_max| {
+                        let probe = &self.octree_probes[i as usize];
+                        if let Some(h) = self.hit_probe(probe, ray, t_min, *t_max, scratch) {
+                            *t_max = h.t;
+                            best = Some(h);
+                        }
+                        false
+                    },
+                );
+                scratch.octree_mailbox = mailbox;
+            }
             SceneAccel::List => {
                 let mut t = t_max;
                 for &object in &self.bounded {

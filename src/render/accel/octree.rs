@@ -498,30 +498,27 @@ impl Octree {
         self.len() == 0
     }
 
-    /// Visits the objects of the leaves the ray crosses in `(t_min, t_max)`,
-    /// nearer leaves first, for a closest hit: `visit(object, &mut t_max)`
-    /// may shrink `t_max` and returns `true` to stop. An object listed in
-    /// several crossed leaves may be visited again, with the `t_max` its
-    /// first visit left, so a visit must only report hits before `t_max`:
-    /// the box test again costs less than a mailbox's stamps (spheres-10k,
-    /// 2.1 leaf chunks a ray, rarely the same object twice). The children's
-    /// box tests run in lanes `L` (the caller's choice of instruction set,
-    /// as for the scene BVH).
+    /// Visits, once each, the objects of the leaves the ray crosses in
+    /// `(t_min, t_max)`, nearer leaves first; `visit(object, &mut t_max)`
+    /// may shrink `t_max` and returns `true` to stop. `mailbox` is the
+    /// calling thread's (any one will do; it is only reused to save
+    /// allocating per ray). The children's box tests run in lanes `L`
+    /// (the caller's choice of instruction set, as for the scene BVH).
     #[inline(always)]
     pub fn traverse<L: Lanes<4, f64>>(
         &self,
         ray: &BoxRay<f64>,
         t_min: f64,
         t_max: f64,
+        mailbox: &mut Mailbox,
         visit: impl FnMut(u32, &mut f64) -> bool,
     ) {
-        self.search::<L, true>(ray, t_min, t_max, None, visit)
+        self.search::<L, true>(ray, t_min, t_max, mailbox, visit)
     }
 
-    /// [`Octree::traverse`] without putting crossed children in order, and
-    /// visiting each object once: for queries that want any hit or every
-    /// hit (shadow rays). `mailbox` is the calling thread's (any one will
-    /// do; it is only reused to save allocating per ray).
+    /// [`Octree::traverse`] without putting crossed children in order: for
+    /// queries that want any hit or every hit (shadow rays), where the
+    /// order does not matter.
     #[inline(always)]
     pub fn traverse_any<L: Lanes<4, f64>>(
         &self,
@@ -531,7 +528,7 @@ impl Octree {
         mailbox: &mut Mailbox,
         visit: impl FnMut(u32, &mut f64) -> bool,
     ) {
-        self.search::<L, false>(ray, t_min, t_max, Some(mailbox), visit)
+        self.search::<L, false>(ray, t_min, t_max, mailbox, visit)
     }
 
     #[inline(always)]
@@ -540,20 +537,16 @@ impl Octree {
         ray: &BoxRay<f64>,
         t_min: f64,
         t_max: f64,
-        mailbox: Option<&mut Mailbox>,
+        mailbox: &mut Mailbox,
         mut visit: impl FnMut(u32, &mut f64) -> bool,
     ) {
         if self.boxes.is_empty() {
             return;
         }
         let mut t_max = t_max;
-        let (stamps, current) = match mailbox {
-            Some(mailbox) => {
-                mailbox.begin(self.boxes.len());
-                (&mut mailbox.stamps[..], mailbox.current)
-            }
-            None => (&mut [][..], 0),
-        };
+        mailbox.begin(self.boxes.len());
+        let Mailbox { stamps, current } = mailbox;
+        let current = *current;
         // In the frame where the ray is mirrored so that every direction
         // component is non-negative, `flip` maps child indices back.
         let flip = ray.neg[0] & 1 | (ray.neg[1] & 1) << 1 | (ray.neg[2] & 1) << 2;
@@ -594,30 +587,20 @@ impl Octree {
                 // `index`, in whole chunks.
                 let chunks =
                     unsafe { self.items.get_unchecked(index as usize..(index + count.div_ceil(4)) as usize) };
-                let mut left = count;
                 for &lanes in chunks {
-                    let new = if ORDERED {
-                        // Without stamps the last chunk's copies are
-                        // masked by the leaf's count.
-                        let mask = 0xf >> (4 - left.min(4));
-                        left = left.wrapping_sub(4);
-                        mask
-                    } else {
-                        let mut new = 0;
-                        for (j, &i) in lanes.iter().enumerate() {
-                            // SAFETY: `fill` lists only indices of `boxes`,
-                            // and `begin` made `stamps` at least as long.
-                            let stamp = unsafe { stamps.get_unchecked_mut(i as usize) };
-                            if *stamp != current {
-                                *stamp = current;
-                                new |= 1 << j;
-                            }
+                    let mut new = 0;
+                    for (j, &i) in lanes.iter().enumerate() {
+                        // SAFETY: `fill` lists only indices of `boxes`, and
+                        // `begin` made `stamps` at least as long.
+                        let stamp = unsafe { stamps.get_unchecked_mut(i as usize) };
+                        if *stamp != current {
+                            *stamp = current;
+                            new |= 1 << j;
                         }
-                        if new == 0 {
-                            continue;
-                        }
-                        new
-                    };
+                    }
+                    if new == 0 {
+                        continue;
+                    }
                     // SAFETY: `fill` lists only indices of `boxes`.
                     let boxes = lanes.map(|i| unsafe { self.boxes.get_unchecked(i as usize) });
                     let mut hit = r.crosses(boxes, t_max) & new;
@@ -766,7 +749,7 @@ mod tests {
                 stop
             };
             if ordered {
-                self.traverse::<F64x2x2>(ray, t_min, t_max, &mut recorded);
+                self.traverse::<F64x2x2>(ray, t_min, t_max, mailbox, &mut recorded);
             } else {
                 self.traverse_any::<F64x2x2>(ray, t_min, t_max, mailbox, &mut recorded);
             }
@@ -800,7 +783,7 @@ mod tests {
     ) {
         use super::super::simd::F64x4;
         if ordered {
-            tree.traverse::<F64x4>(ray, t_min, t_max, visit);
+            tree.traverse::<F64x4>(ray, t_min, t_max, mailbox, visit);
         } else {
             tree.traverse_any::<F64x4>(ray, t_min, t_max, mailbox, visit);
         }

@@ -116,25 +116,27 @@ fn load_parts(
     }));
     let mut warnings = warnings.into_inner();
     // The format keeps neither normals nor UVs, so a bad reference to one
-    // must not cost the geometry: read again with positions only.
-    let positions_only = |warnings: &mut Diagnostics, line: Option<usize>, what: String| {
-        warnings.push(warning(
+    // must not cost the geometry: read again with positions only (the
+    // reading, with its own diagnostics, and the text it read).
+    let positions_only = || {
+        let text = strip_attribute_indices(source);
+        let again = RefCell::new(Diagnostics::default());
+        let retried = catch_unwind(AssertUnwindSafe(|| {
+            tobj::load_obj_buf(&mut Cursor::new(text.as_bytes()), &load_options, |lib| {
+                load_mtl(path, &dir, lib, options, &again)
+            })
+        }));
+        (retried, again.into_inner(), text)
+    };
+    let ignored = |line: Option<usize>, what: &str| {
+        warning(
             "import::attribute_index",
             format!(
                 "{}{}: {what}; normal and texture indices are ignored (the scene format uses neither)",
                 path.display(),
                 line.map(|l| format!(":{l}")).unwrap_or_default()
             ),
-        ));
-        let positions_only = strip_attribute_indices(source);
-        let again = RefCell::new(Diagnostics::default());
-        let retried = catch_unwind(AssertUnwindSafe(|| {
-            tobj::load_obj_buf(&mut Cursor::new(positions_only.as_bytes()), &load_options, |lib| {
-                load_mtl(path, &dir, lib, options, &again)
-            })
-        }));
-        warnings.extend(again.into_inner());
-        retried.map(|loaded| loaded.map_err(|e| (positions_only, e)))
+        )
     };
     let (models, materials) = match loaded {
         Ok(Ok((models, materials))) => (models, materials.unwrap_or_default()),
@@ -144,9 +146,12 @@ fn load_parts(
             } else {
                 Problem::TexcoordIndex
             };
-            match positions_only(&mut warnings, locate(source, problem), e.to_string()) {
+            warnings.push(ignored(locate(source, problem), &e.to_string()));
+            let (retried, again, text) = positions_only();
+            warnings.extend(again);
+            match retried {
                 Ok(Ok((models, materials))) => (models, materials.unwrap_or_default()),
-                Ok(Err((text, e))) => return Err(tobj_error(path, &text, e)),
+                Ok(Err(e)) => return Err(tobj_error(path, &text, e)),
                 Err(_) => return Err(obj_error(path, None, "the OBJ reader failed on this file", None)),
             }
         }
@@ -162,12 +167,12 @@ fn load_parts(
             // on a relative index before the elements it counts back over.
             // Where positions alone read, it was a normal or texture index:
             // the warning and the geometry of the release build, in both.
-            let mut retry_warnings = warnings.clone();
-            let what_attribute =
-                format!("a normal or texture index is out of bounds (the OBJ reader failed: {what})");
-            match positions_only(&mut retry_warnings, locate(source, Problem::AnyIndex), what_attribute) {
-                Ok(Ok((models, materials))) => {
-                    warnings = retry_warnings;
+            match positions_only() {
+                (Ok(Ok((models, materials))), again, _) => {
+                    let what =
+                        format!("a normal or texture index is out of bounds (the OBJ reader failed: {what})");
+                    warnings.push(ignored(locate(source, Problem::AnyIndex), &what));
+                    warnings.extend(again);
                     (models, materials.unwrap_or_default())
                 }
                 _ => {

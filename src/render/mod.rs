@@ -494,9 +494,8 @@ pub fn trace_image(
             let (s, t) = ((i as f64 + 0.5) / w as f64, (j as f64 + 0.5) / h as f64);
             sample_window(s, t, pixel_index(i, j), index, scratch, counters)
         };
-    // A pixel's pattern: the n² points of a lattice (see
-    // `sampling::Pattern`), with jitter shifted by one random offset per
-    // pixel.
+    // A pixel's pattern: the n² points of `sampling::Pattern`, with jitter
+    // shifted by one random offset per pixel.
     let pattern = sampling::Pattern::new(n * n);
     let pixel_shift =
         |i: u32, j: u32| sampling::shift(aa.jitter, &mut aa_streams.pixel(pixel_index(i, j)).sample(0));

@@ -70,8 +70,6 @@ pub const EPS_F64: f64 = 1.0 / 4_294_967_296.0;
 /// rounding of the next ray's origin to `f32` and the triangle test.
 pub const EPS_F32: f64 = 1.0 / 524_288.0;
 
-/// (u, v) with `p = (1 - u - v) a + u b + v c`, for a point in the
-/// triangle's plane.
 /// The first of two crossings, nearer first, that lies in `(t_min, t_max)`
 /// (`t` of a crossing by `t_of`): the closest hit of a shape the line
 /// crosses twice.
@@ -88,6 +86,8 @@ pub fn first_within<T: Copy>(
     })
 }
 
+/// (u, v) with `p = (1 - u - v) a + u b + v c`, for a point in the
+/// triangle's plane.
 fn barycentric(v: &[DVec3; 3], p: DVec3) -> (f64, f64) {
     let (e1, e2, w) = (v[1] - v[0], v[2] - v[0], p - v[0]);
     let n = e1.cross(e2);

@@ -760,7 +760,9 @@ impl World {
             SceneAccel::List => {
                 let mut t = t_max;
                 for &object in &self.bounded {
-                    if let Some(h) = self.hit_top(self.objects[object as usize], ray, t_min, t, scratch) {
+                    if let Some(h) =
+                        self.hit_top_outlined(self.objects[object as usize], ray, t_min, t, scratch)
+                    {
                         t = h.t;
                         best = Some(h);
                     }
@@ -774,7 +776,7 @@ impl World {
             if slab.as_ref().is_some_and(|b| b.hit(&br, t_min, t_max).is_none()) {
                 continue;
             }
-            if let Some(h) = self.hit_top(*top, ray, t_min, t_max, scratch) {
+            if let Some(h) = self.hit_top_outlined(*top, ray, t_min, t_max, scratch) {
                 t_max = h.t;
                 best = Some(h);
             }
@@ -796,8 +798,28 @@ impl World {
                 let t = super::geometry::sphere::first(c, r, ray.o, ray.d, t_min, t_max)?;
                 Some(Hit { t, leaf, sub: 0, flip: false })
             }
-            Probe::Top(top) => self.hit_top(top, ray, t_min, t_max, scratch),
+            Probe::Top(top) => self.hit_top_outlined(top, ray, t_min, t_max, scratch),
         }
+    }
+
+    /// [`World::hit_top`] as a call, for the walks' leaf steps and the
+    /// unbounded objects: inlined there, every kind of object's test (the
+    /// mesh walks and CSG with them) went into each walk, and the frame,
+    /// spills and set-up of the whole went into every closest-hit ray. The
+    /// untransformed spheres, most objects of a large scene, keep their
+    /// inlined test ([`Probe::Sphere`]). On the 10,000 spheres (octree, 160
+    /// x 120, 4 x 4 at threshold 0.1) closest hit went from 1,313 to 1,229
+    /// instructions per ray; Whitted's whole render from 397.8 M to 395.8 M.
+    #[inline(never)]
+    fn hit_top_outlined(
+        &self,
+        top: Top,
+        ray: &Ray,
+        t_min: f64,
+        t_max: f64,
+        scratch: &mut Scratch,
+    ) -> Option<Hit> {
+        self.hit_top(top, ray, t_min, t_max, scratch)
     }
 
     #[inline(always)]

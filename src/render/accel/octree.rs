@@ -25,9 +25,10 @@
 //! The lanes are the caller's choice (SSE2 halves, or AVX where the world
 //! found it), as for the scene BVH.
 //!
-//! A leaf's entries are taken four at a time: their stamps, then one lane
-//! test of the new ones' boxes with the operations of the BVH's
-//! conservative slab test ([`Aabb::hit`]).
+//! A leaf's entries are taken four at a time, in [`Chunk`]s that carry
+//! their objects' boxes side by side (rounded outwards to `f32`): their
+//! stamps, then one lane test of the new ones' boxes with the operations
+//! of the BVH's conservative slab test ([`Aabb::hit`]).
 //!
 //! An object listed in several leaves is handed to the caller once per ray
 //! (a [`Mailbox`] of per-object ray stamps), and only if the ray crosses its
@@ -90,25 +91,63 @@ type Quad = SplitNode<4, 1>;
 /// A split cell of five to eight: 512 bytes.
 type Oct = SplitNode<8, 2>;
 
-/// An object's box, its planes indexed as in [`SplitNode::bounds`]
-/// (`planes[3 side + axis]`, side 0 the minima, 1 the maxima), kept once per object,
-/// not per leaf entry: an object straddling many leaves would otherwise
-/// multiply it. Tested before the object itself, it spares the exact test
-/// (a division and a square root for a sphere) for most objects of a leaf
-/// the ray passes beside.
+/// Four entries of a leaf and their objects' boxes, planes indexed as in
+/// [`SplitNode::bounds`] (`planes[3 side + axis][lane]`, side 0 the
+/// minima, 1 the maxima), so the box test loads each plane it needs with
+/// one instruction. Gathering the planes from a box per object instead
+/// took about 40 of the 86 instructions of a chunk on 10,000 spheres, and
+/// four cache lines to this chunk's two. The planes are `f32`, rounded
+/// outwards: the box stays conservative (the exact test decides), and an
+/// entry costs 28 bytes, against 4 per entry and 64 per object for boxes
+/// kept once per object, which is less wherever objects are listed in
+/// fewer than three leaves on average.
 ///
-/// A cache line each: at 48 bytes every other box straddled two, and its
-/// address took two instructions to scale rather than a shift.
+/// Tested before the object itself, the box spares the exact test (a
+/// division and a square root for a sphere) for most objects of a leaf the
+/// ray passes beside.
 #[derive(Clone, Debug, PartialEq)]
-#[repr(align(64))]
-struct ObjectBox {
-    planes: [f64; 6],
+#[repr(C, align(64))]
+struct Chunk {
+    /// The objects (input indices), read first (their stamps).
+    objects: [u32; 4],
+    planes: [[f32; 4]; 6],
 }
 
-impl ObjectBox {
-    fn new(b: &Aabb<f64>) -> ObjectBox {
-        ObjectBox { planes: std::array::from_fn(|i| if i < 3 { b.min[i] } else { b.max[i - 3] }) }
+impl Chunk {
+    /// The chunk of `objects`, their boxes taken from `boxes`.
+    fn new(objects: [u32; 4], boxes: &[Aabb<f64>]) -> Chunk {
+        let planes = std::array::from_fn(|p| {
+            objects.map(|i| {
+                let b = &boxes[i as usize];
+                if p < 3 { round_down(b.min[p]) } else { round_up(b.max[p - 3]) }
+            })
+        });
+        Chunk { objects, planes }
     }
+}
+
+/// The largest `f32` at most `x` (`-inf` below the range).
+fn round_down(x: f64) -> f32 {
+    let f = x as f32;
+    if f as f64 > x { next_f32(f, false) } else { f }
+}
+
+/// The smallest `f32` at least `x` (`+inf` above the range).
+fn round_up(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) < x { next_f32(f, true) } else { f }
+}
+
+/// The neighbour of `f` (not NaN) above or below it (`f32::next_up` and
+/// `next_down` are newer than the crate's minimum Rust version).
+fn next_f32(f: f32, up: bool) -> f32 {
+    if f == 0.0 {
+        let tiny = f32::from_bits(1);
+        return if up { tiny } else { -tiny };
+    }
+    // Away from zero the magnitude, and with it the bit pattern, grows.
+    let bits = f.to_bits();
+    f32::from_bits(if (f > 0.0) == up { bits + 1 } else { bits - 1 })
 }
 
 /// The per-ray data of the box tests, in lanes: the ray's own inverse
@@ -120,7 +159,7 @@ struct RayLanes<L> {
     inv: [L; 3],
     /// The planes the ray enters (`planes[k]`, axis `k`) and leaves
     /// (`planes[3 + k]`) through, as indices `3 side + axis` of
-    /// [`SplitNode::bounds`] and [`ObjectBox::planes`] (all below 6), worked
+    /// [`SplitNode::bounds`] and [`Chunk::planes`] (all below 6), worked
     /// out once per ray rather than at every box.
     planes: [usize; 6],
     t_min: L,
@@ -141,16 +180,15 @@ impl<L: Lanes<4, f64>> RayLanes<L> {
     }
 
     /// [`Aabb::hit`] (the BVH's conservative slab test, which never misses
-    /// a box the ray touches) on four object boxes at once, with its
-    /// operations in its order, so it decides as the scalar test does:
-    /// bit `j` set where the ray may cross `boxes[j]` in `(t_min, t_max)`.
+    /// a box the ray touches) on a chunk's four boxes at once, with its
+    /// operations in its order, so it decides as the scalar test does on
+    /// the rounded boxes: bit `j` set where the ray may cross box `j` in
+    /// `(t_min, t_max)`.
     #[inline(always)]
-    fn crosses(&self, boxes: [&ObjectBox; 4], t_max: f64) -> u32 {
+    fn crosses(&self, chunk: &Chunk, t_max: f64) -> u32 {
         // SAFETY: `planes` holds indices below 6 (`RayLanes::new`).
-        let plane = |i: usize| {
-            let p = unsafe { *self.planes.get_unchecked(i) };
-            L::load(&boxes.map(|b| unsafe { *b.planes.get_unchecked(p) }))
-        };
+        let plane =
+            |i: usize| L::load_f32(unsafe { chunk.planes.get_unchecked(*self.planes.get_unchecked(i)) });
         let x0 = (plane(0) - self.o[0]) * self.inv[0];
         let x1 = (plane(3) - self.o[0]) * self.inv[0];
         let y0 = (plane(1) - self.o[1]) * self.inv[1];
@@ -175,14 +213,14 @@ pub struct Octree {
     root: (u32, u32),
     /// The root cell (a cube).
     cube: Aabb<f64>,
-    /// Leaf contents (input indices), each leaf's contiguous, in chunks of
-    /// four, the last one filled up with copies of the leaf's last entry: a
+    /// Leaf contents, each leaf's contiguous, in chunks of four, the last
+    /// one filled up with copies of the leaf's last entry: a
     /// copy is never new to the mailbox (its first lane has just been
     /// stamped), so it drops out of the chunk's test by itself, and the walk
     /// takes whole chunks without a short-chunk case.
-    items: Vec<[u32; 4]>,
-    /// Per input object (the size a [`Mailbox`] needs).
-    boxes: Vec<ObjectBox>,
+    items: Vec<Chunk>,
+    /// The number of input objects (the size a [`Mailbox`] needs).
+    objects: usize,
 }
 
 /// Per-thread state of octree queries: which objects the current query
@@ -369,7 +407,7 @@ impl Octree {
             root: (0, 0),
             cube: Aabb::EMPTY,
             items: Vec::new(),
-            boxes: boxes.iter().map(ObjectBox::new).collect(),
+            objects: boxes.len(),
         };
         if boxes.is_empty() {
             return tree;
@@ -425,7 +463,9 @@ impl Octree {
         };
         let make_leaf = |tree: &mut Octree, items: Vec<u32>| {
             let leaf = (tree.items.len() as u32, items.len() as u32);
-            tree.items.extend(items.chunks(4).map(|c| std::array::from_fn(|j| c[j.min(c.len() - 1)])));
+            tree.items.extend(
+                items.chunks(4).map(|c| Chunk::new(std::array::from_fn(|j| c[j.min(c.len() - 1)]), boxes)),
+            );
             (leaf, content)
         };
         if items.len() <= max || depth >= MAX_DEPTH {
@@ -491,7 +531,7 @@ impl Octree {
 
     /// Number of cells, leaves and split ones (for statistics).
     pub fn len(&self) -> usize {
-        if self.boxes.is_empty() { 0 } else { 1 + 8 * (self.quads.len() + self.octs.len()) }
+        if self.objects == 0 { 0 } else { 1 + 8 * (self.quads.len() + self.octs.len()) }
     }
 
     pub fn is_empty(&self) -> bool {
@@ -540,11 +580,11 @@ impl Octree {
         mailbox: &mut Mailbox,
         mut visit: impl FnMut(u32, &mut f64) -> bool,
     ) {
-        if self.boxes.is_empty() {
+        if self.objects == 0 {
             return;
         }
         let mut t_max = t_max;
-        mailbox.begin(self.boxes.len());
+        mailbox.begin(self.objects);
         let Mailbox { stamps, current } = mailbox;
         let current = *current;
         // In the frame where the ray is mirrored so that every direction
@@ -587,11 +627,12 @@ impl Octree {
                 // `index`, in whole chunks.
                 let chunks =
                     unsafe { self.items.get_unchecked(index as usize..(index + count.div_ceil(4)) as usize) };
-                for &lanes in chunks {
+                for chunk in chunks {
+                    let lanes = chunk.objects;
                     let mut new = 0;
                     for (j, &i) in lanes.iter().enumerate() {
-                        // SAFETY: `fill` lists only indices of `boxes`, and
-                        // `begin` made `stamps` at least as long.
+                        // SAFETY: `fill` lists only input indices, and
+                        // `begin` made `stamps` as long as the input.
                         let stamp = unsafe { stamps.get_unchecked_mut(i as usize) };
                         if *stamp != current {
                             *stamp = current;
@@ -601,9 +642,7 @@ impl Octree {
                     if new == 0 {
                         continue;
                     }
-                    // SAFETY: `fill` lists only indices of `boxes`.
-                    let boxes = lanes.map(|i| unsafe { self.boxes.get_unchecked(i as usize) });
-                    let mut hit = r.crosses(boxes, t_max) & new;
+                    let mut hit = r.crosses(chunk, t_max) & new;
                     while hit != 0 {
                         let i = lanes[hit.trailing_zeros() as usize];
                         hit &= hit - 1;
@@ -882,44 +921,73 @@ mod tests {
             .collect()
     }
 
-    /// `RayLanes::crosses` in lanes `L` on every run of four boxes, as masks.
+    /// `RayLanes::crosses` in lanes `L` on every chunk, as masks.
     fn lane_crossings<L: Lanes<4, f64>>(
         ray: &BoxRay<f64>,
-        boxes: &[ObjectBox],
+        chunks: &[Chunk],
         t_min: f64,
         t_max: f64,
     ) -> Vec<u32> {
         let r = RayLanes::<L>::new(ray, t_min);
-        boxes.chunks_exact(4).map(|c| r.crosses([&c[0], &c[1], &c[2], &c[3]], t_max)).collect()
+        chunks.iter().map(|c| r.crosses(c, t_max)).collect()
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn lane_crossings_avx(ray: &BoxRay<f64>, boxes: &[ObjectBox], t_min: f64, t_max: f64) -> Vec<u32> {
-        lane_crossings::<super::super::simd::F64x4>(ray, boxes, t_min, t_max)
+    fn lane_crossings_avx(ray: &BoxRay<f64>, chunks: &[Chunk], t_min: f64, t_max: f64) -> Vec<u32> {
+        lane_crossings::<super::super::simd::F64x4>(ray, chunks, t_min, t_max)
     }
 
     #[test]
-    fn object_box_lanes_decide_as_the_scalar_slab_test() {
+    fn rounding_outwards_gives_the_nearest_f32_on_the_outer_side() {
+        let mut stream = Stream::new(3);
+        let specials = [0.0, -0.0, 1e-320, -1e-320, 1e39, -1e39, f64::INFINITY, f64::NEG_INFINITY, 0.1, -0.1];
+        let values = specials
+            .into_iter()
+            .chain((0..10_000).map(|_| stream.range(-1.0, 1.0) * 10f64.powi(stream.next() as i32 % 80 - 40)));
+        for x in values {
+            let (down, up) = (round_down(x), round_up(x));
+            assert!((down as f64) <= x && (up as f64) >= x, "{x}");
+            assert!(down == up || next_f32(down, true) == up, "{x}: {down} {up} must be neighbours");
+            assert!(down == up || next_f32(up, false) == down, "{x}: {down} {up} must be neighbours");
+            if x == x as f32 as f64 {
+                assert_eq!((down, up), (x as f32, x as f32));
+            }
+        }
+    }
+
+    #[test]
+    fn chunk_lanes_decide_as_the_scalar_slab_test_on_the_rounded_boxes() {
         let mut stream = Stream::new(5);
         // Random boxes, flat ones (a rectangle's box) and an empty one.
         let mut boxes = random_boxes(&mut stream, 397);
         boxes.push(Aabb { min: [-1.0, 0.5, -1.0], max: [1.0, 0.5, 1.0] });
         boxes.push(Aabb { min: [0.25; 3], max: [0.25; 3] });
         boxes.push(Aabb::EMPTY);
-        let lanes: Vec<ObjectBox> = boxes.iter().map(ObjectBox::new).collect();
+        let chunks: Vec<Chunk> = (0..boxes.len() as u32 / 4)
+            .map(|c| Chunk::new(std::array::from_fn(|j| 4 * c + j as u32), &boxes))
+            .collect();
+        let rounded: Vec<Aabb<f64>> = boxes
+            .iter()
+            .map(|b| {
+                let r =
+                    Aabb { min: b.min.map(|x| round_down(x) as f64), max: b.max.map(|x| round_up(x) as f64) };
+                assert!((0..3).all(|k| r.min[k] <= b.min[k] && r.max[k] >= b.max[k]));
+                r
+            })
+            .collect();
         let mut crossed = 0;
         for ray in slab_rays(&mut stream, &boxes) {
             for (t_min, t_max) in [(0.0, f64::INFINITY), (0.5, 3.0), (-2.0, 0.0)] {
-                let scalar: Vec<u32> = boxes
+                let scalar: Vec<u32> = rounded
                     .chunks_exact(4)
                     .map(|c| (0..4).fold(0, |m, j| m | (c[j].hit(&ray, t_min, t_max).is_some() as u32) << j))
                     .collect();
-                assert_eq!(lane_crossings::<F64x2x2>(&ray, &lanes, t_min, t_max), scalar, "{ray:?}");
+                assert_eq!(lane_crossings::<F64x2x2>(&ray, &chunks, t_min, t_max), scalar, "{ray:?}");
                 #[cfg(target_arch = "x86_64")]
                 if std::is_x86_feature_detected!("avx2") {
                     // SAFETY: the CPU has AVX2 (checked just above).
-                    assert_eq!(unsafe { lane_crossings_avx(&ray, &lanes, t_min, t_max) }, scalar);
+                    assert_eq!(unsafe { lane_crossings_avx(&ray, &chunks, t_min, t_max) }, scalar);
                 }
                 crossed += scalar.iter().map(|m| m.count_ones()).sum::<u32>();
             }

@@ -208,6 +208,8 @@ pub use imp::F4;
 /// one AVX register, the same restriction as `F8`).
 pub trait Lanes<const N: usize, R = f32>: Copy + Sub<Output = Self> + Mul<Output = Self> {
     fn load(a: &[R; N]) -> Self;
+    /// `f32` values, converted exactly (for `R = f64`, widened).
+    fn load_f32(a: &[f32; N]) -> Self;
     fn splat(x: R) -> Self;
     fn to_array(self) -> [R; N];
     /// `self < o ? self : o`, lane by lane.
@@ -223,6 +225,10 @@ pub trait Lanes<const N: usize, R = f32>: Copy + Sub<Output = Self> + Mul<Output
 use std::ops::{Mul, Sub};
 
 impl Lanes<4> for F4 {
+    #[inline(always)]
+    fn load_f32(a: &[f32; 4]) -> F4 {
+        F4::load(a)
+    }
     #[inline(always)]
     fn load(a: &[f32; 4]) -> F4 {
         F4::new(*a)
@@ -275,6 +281,10 @@ impl Mul for F4x2 {
 }
 
 impl Lanes<8> for F4x2 {
+    #[inline(always)]
+    fn load_f32(a: &[f32; 8]) -> F4x2 {
+        F4x2::load(a)
+    }
     #[inline(always)]
     fn load(a: &[f32; 8]) -> F4x2 {
         F4x2(F4::new([a[0], a[1], a[2], a[3]]), F4::new([a[4], a[5], a[6], a[7]]))
@@ -343,6 +353,10 @@ mod avx {
     }
 
     impl Lanes<8> for F8 {
+        #[inline(always)]
+        fn load_f32(a: &[f32; 8]) -> F8 {
+            F8::load(a)
+        }
         #[inline(always)]
         fn load(a: &[f32; 8]) -> F8 {
             unsafe { F8(_mm256_loadu_ps(a.as_ptr())) }
@@ -544,6 +558,10 @@ impl Mul for F64x2x2 {
 
 impl Lanes<4, f64> for F64x2x2 {
     #[inline(always)]
+    fn load_f32(a: &[f32; 4]) -> F64x2x2 {
+        F64x2x2(F64x2::new([a[0] as f64, a[1] as f64]), F64x2::new([a[2] as f64, a[3] as f64]))
+    }
+    #[inline(always)]
     fn load(a: &[f64; 4]) -> F64x2x2 {
         F64x2x2(F64x2::new([a[0], a[1]]), F64x2::new([a[2], a[3]]))
     }
@@ -585,7 +603,7 @@ pub struct F64x4(std::arch::x86_64::__m256d);
 
 // SAFETY (every `unsafe` in the impls of `F64x4`): the intrinsics need AVX,
 // which every user of `F64x4` has checked for (see the type); none of them
-// touches memory except the unaligned load from a valid `&[f64; 4]`.
+// touches memory except the unaligned loads from a valid `&[f64; 4]` or `&[f32; 4]`.
 #[cfg(target_arch = "x86_64")]
 mod avx64 {
     use super::{F64x4, Lanes};
@@ -608,6 +626,10 @@ mod avx64 {
     }
 
     impl Lanes<4, f64> for F64x4 {
+        #[inline(always)]
+        fn load_f32(a: &[f32; 4]) -> F64x4 {
+            unsafe { F64x4(_mm256_cvtps_pd(_mm_loadu_ps(a.as_ptr()))) }
+        }
         #[inline(always)]
         fn load(a: &[f64; 4]) -> F64x4 {
             unsafe { F64x4(_mm256_loadu_pd(a.as_ptr())) }

@@ -150,6 +150,29 @@ fn next_f32(f: f32, up: bool) -> f32 {
     f32::from_bits(if (f > 0.0) == up { bits + 1 } else { bits - 1 })
 }
 
+/// `plane_offsets(row)[flip]`: the byte offsets of the planes a ray enters
+/// (entries 0-2, by axis) and leaves (3-5) through, in six rows
+/// `3 side + axis` of `row` bytes each, where bit `k` of `flip` is set for
+/// a negative direction component `k`. A table, copied per ray: worked
+/// out from the direction, the offsets took about 45 instructions a ray.
+const fn plane_offsets(row: usize) -> [[usize; 6]; 8] {
+    let mut table = [[0; 6]; 8];
+    let mut flip = 0;
+    while flip < 8 {
+        let mut i = 0;
+        while i < 6 {
+            let (k, far) = (i % 3, i / 3);
+            table[flip][i] = (3 * ((flip >> k & 1) ^ far) + k) * row;
+            i += 1;
+        }
+        flip += 1;
+    }
+    table
+}
+
+const NODE_PLANES: [[usize; 6]; 8] = plane_offsets(size_of::<[f64; 4]>());
+const CHUNK_PLANES: [[usize; 6]; 8] = plane_offsets(size_of::<[f32; 4]>());
+
 /// The per-ray data of the box tests, in lanes: the ray's own inverse
 /// direction (infinite components included), with the scalar slab test's
 /// operations in its order, so that the NaN of `0 * inf` (an origin on a
@@ -157,24 +180,26 @@ fn next_f32(f: f32, up: bool) -> f32 {
 struct RayLanes<L> {
     o: [L; 3],
     inv: [L; 3],
-    /// The planes the ray enters (`planes[k]`, axis `k`) and leaves
-    /// (`planes[3 + k]`) through, as indices `3 side + axis` of
-    /// [`SplitNode::bounds`] and [`Chunk::planes`] (all below 6), worked
-    /// out once per ray rather than at every box.
-    planes: [usize; 6],
+    /// The byte offsets, in a half of [`SplitNode::bounds`], of the planes
+    /// the ray enters (`node_planes[k]`, axis `k`) and leaves
+    /// (`node_planes[3 + k]`) through, and the same planes' in
+    /// [`Chunk::planes`]: worked out once per ray. As indices, each box
+    /// test scaled them again (six shifts a node on 10,000 spheres, with
+    /// the indices spilled).
+    node_planes: [usize; 6],
+    chunk_planes: [usize; 6],
     t_min: L,
 }
 
 impl<L: Lanes<4, f64>> RayLanes<L> {
     #[inline(always)]
     fn new(ray: &BoxRay<f64>, t_min: f64) -> RayLanes<L> {
+        let flip = ray.neg[0] & 1 | (ray.neg[1] & 1) << 1 | (ray.neg[2] & 1) << 2;
         RayLanes {
             o: ray.o.map(L::splat),
             inv: ray.inv_d.map(L::splat),
-            planes: std::array::from_fn(|i| {
-                let (k, far) = (i % 3, i / 3);
-                3 * ((ray.neg[k] & 1) ^ far) + k
-            }),
+            node_planes: NODE_PLANES[flip],
+            chunk_planes: CHUNK_PLANES[flip],
             t_min: L::splat(t_min),
         }
     }
@@ -186,9 +211,10 @@ impl<L: Lanes<4, f64>> RayLanes<L> {
     /// `(t_min, t_max)`.
     #[inline(always)]
     fn crosses(&self, chunk: &Chunk, t_max: f64) -> u32 {
-        // SAFETY: `planes` holds indices below 6 (`RayLanes::new`).
-        let plane =
-            |i: usize| L::load_f32(unsafe { chunk.planes.get_unchecked(*self.planes.get_unchecked(i)) });
+        let base = (&chunk.planes as *const [[f32; 4]; 6]).cast::<u8>();
+        // SAFETY: `chunk_planes` holds offsets of whole planes inside
+        // `planes` (`RayLanes::new`).
+        let plane = |i: usize| L::load_f32(unsafe { &*base.add(self.chunk_planes[i]).cast::<[f32; 4]>() });
         let x0 = (plane(0) - self.o[0]) * self.inv[0];
         let x1 = (plane(3) - self.o[0]) * self.inv[0];
         let y0 = (plane(1) - self.o[1]) * self.inv[1];
@@ -320,15 +346,13 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
     // into the caller compiled with AVX.
     #[inline(always)]
     fn half_hit<L: Lanes<4, f64>>(&self, half: usize, r: &RayLanes<L>, t_max: L) -> (u32, L) {
-        let b = &self.bounds[half];
-        // SAFETY: `r.planes` holds indices below 6 (`RayLanes::new`).
-        let [px0, py0, pz0, px1, py1, pz1] = r.planes;
-        let x0 = (L::load(unsafe { b.get_unchecked(px0) }) - r.o[0]) * r.inv[0];
-        let y0 = (L::load(unsafe { b.get_unchecked(py0) }) - r.o[1]) * r.inv[1];
-        let z0 = (L::load(unsafe { b.get_unchecked(pz0) }) - r.o[2]) * r.inv[2];
-        let x1 = (L::load(unsafe { b.get_unchecked(px1) }) - r.o[0]) * r.inv[0];
-        let y1 = (L::load(unsafe { b.get_unchecked(py1) }) - r.o[1]) * r.inv[1];
-        let z1 = (L::load(unsafe { b.get_unchecked(pz1) }) - r.o[2]) * r.inv[2];
+        let b = (&self.bounds[half] as *const [[f64; 4]; 6]).cast::<u8>();
+        // SAFETY: `node_planes` holds offsets of whole planes inside a
+        // half of `bounds` (`RayLanes::new`).
+        let slab = |i: usize| {
+            (L::load(unsafe { &*b.add(r.node_planes[i]).cast::<[f64; 4]>() }) - r.o[i % 3]) * r.inv[i % 3]
+        };
+        let [x0, y0, z0, x1, y1, z1] = [slab(0), slab(1), slab(2), slab(3), slab(4), slab(5)];
         let near = x0.max(y0.max(z0.max(r.t_min)));
         let far = x1.min(y1.min(z1.min(t_max)));
         (near.le_mask(far), near)

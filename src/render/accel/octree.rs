@@ -114,16 +114,18 @@ struct Chunk {
 }
 
 impl Chunk {
-    /// The chunk of `objects`, their boxes taken from `boxes`.
-    fn new(objects: [u32; 4], boxes: &[Aabb<f64>]) -> Chunk {
-        let planes = std::array::from_fn(|p| {
-            objects.map(|i| {
-                let b = &boxes[i as usize];
-                if p < 3 { round_down(b.min[p]) } else { round_up(b.max[p - 3]) }
-            })
-        });
-        Chunk { objects, planes }
+    /// The chunk of `objects`, their boxes' planes taken from `rounded`
+    /// (per object, from [`rounded_planes`]).
+    fn new(objects: [u32; 4], rounded: &[[f32; 6]]) -> Chunk {
+        let boxes = objects.map(|i| &rounded[i as usize]);
+        Chunk { objects, planes: std::array::from_fn(|p| boxes.map(|b| b[p])) }
     }
+}
+
+/// A box's planes (`3 side + axis`) as `f32`, rounded outwards: once per
+/// object, not per chunk (an object may be listed in thousands).
+fn rounded_planes(b: &Aabb<f64>) -> [f32; 6] {
+    std::array::from_fn(|p| if p < 3 { round_down(b.min[p]) } else { round_up(b.max[p - 3]) })
 }
 
 /// The largest `f32` at most `x` (`-inf` below the range).
@@ -456,7 +458,8 @@ impl Octree {
         let cube = Aabb { min: low, max: low.map(|l| l + 2.0 * half) };
         let all: Vec<u32> = (0..boxes.len() as u32).filter(|&i| !boxes[i as usize].is_empty()).collect();
         let margin = CELL_MARGIN * 2.0 * half;
-        tree.root = tree.fill(cube, all, boxes, max_per_leaf.max(1), margin, 0).0;
+        let rounded: Vec<[f32; 6]> = boxes.iter().map(rounded_planes).collect();
+        tree.root = tree.fill(cube, all, boxes, &rounded, max_per_leaf.max(1), margin, 0).0;
         tree.cube = cube;
         tree
     }
@@ -470,6 +473,7 @@ impl Octree {
         cube: Aabb<f64>,
         items: Vec<u32>,
         boxes: &[Aabb<f64>],
+        rounded: &[[f32; 6]],
         max: usize,
         margin: f64,
         depth: u32,
@@ -488,7 +492,7 @@ impl Octree {
         let make_leaf = |tree: &mut Octree, items: Vec<u32>| {
             let leaf = (tree.items.len() as u32, items.len() as u32);
             tree.items.extend(
-                items.chunks(4).map(|c| Chunk::new(std::array::from_fn(|j| c[j.min(c.len() - 1)]), boxes)),
+                items.chunks(4).map(|c| Chunk::new(std::array::from_fn(|j| c[j.min(c.len() - 1)]), rounded)),
             );
             (leaf, content)
         };
@@ -519,7 +523,7 @@ impl Octree {
         let mut filled = Vec::new();
         for (c, (cb, inside)) in children.into_iter().enumerate() {
             if !inside.is_empty() {
-                let (child, b) = self.fill(cb, inside, boxes, max, margin, depth + 1);
+                let (child, b) = self.fill(cb, inside, boxes, rounded, max, margin, depth + 1);
                 filled.push((c, child, b));
             }
         }
@@ -988,8 +992,9 @@ mod tests {
         boxes.push(Aabb { min: [-1.0, 0.5, -1.0], max: [1.0, 0.5, 1.0] });
         boxes.push(Aabb { min: [0.25; 3], max: [0.25; 3] });
         boxes.push(Aabb::EMPTY);
+        let planes: Vec<[f32; 6]> = boxes.iter().map(rounded_planes).collect();
         let chunks: Vec<Chunk> = (0..boxes.len() as u32 / 4)
-            .map(|c| Chunk::new(std::array::from_fn(|j| 4 * c + j as u32), &boxes))
+            .map(|c| Chunk::new(std::array::from_fn(|j| 4 * c + j as u32), &planes))
             .collect();
         let rounded: Vec<Aabb<f64>> = boxes
             .iter()

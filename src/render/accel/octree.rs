@@ -656,7 +656,7 @@ impl Octree {
                 let chunks =
                     unsafe { self.items.get_unchecked(index as usize..(index + count.div_ceil(4)) as usize) };
                 for chunk in chunks {
-                    let lanes = chunk.objects;
+                    let lanes = &chunk.objects;
                     let mut new = 0;
                     for (j, &i) in lanes.iter().enumerate() {
                         // SAFETY: `fill` lists only input indices, and

@@ -443,15 +443,19 @@ impl<const N: usize, R: Real> WideBvh<N, R> {
                     } else {
                         31 - mask.leading_zeros() as usize
                     };
+                    // Eight lanes: what is left of the mask is interior
+                    // children only, so their count is known (no load, and
+                    // the prefetch needs no choice of address).
+                    let child_count = |k: usize| if N == 8 { INTERIOR } else { node.count[k] };
                     let mut lanes = mask ^ (1 << next);
                     while lanes != 0 {
                         let k = lanes.trailing_zeros() as usize;
                         lanes &= lanes - 1;
-                        stack[sp] = MaybeUninit::new((node.index[k], node.count[k]));
-                        self.prefetch(node.index[k], node.count[k], store);
+                        stack[sp] = MaybeUninit::new((node.index[k], child_count(k)));
+                        self.prefetch(node.index[k], child_count(k), store);
                         sp += 1;
                     }
-                    (index, count) = (node.index[next], node.count[next]);
+                    (index, count) = (node.index[next], child_count(next));
                     continue;
                 }
             }

@@ -268,7 +268,9 @@ impl Mesh {
         let t_min4 = F4::splat(t_min);
         let visit = |first: usize, end: usize, t_max: &mut f32| {
             for p in first..end {
-                let pack = &self.packs[p];
+                // SAFETY: the collapse names only runs of packs it was
+                // given (`Mesh::new`), all inside `packs`.
+                let pack = unsafe { self.packs.get_unchecked(p) };
                 let (hits, ts, on_edge) = triangle::intersect4(&r.woop4, pack, t_min4, F4::splat(*t_max));
                 let mut lanes = hits | on_edge;
                 if lanes == 0 {

@@ -152,6 +152,9 @@ impl Tri4 {
 /// The per-ray part of [`intersect4`]: [`WoopRay`] in four lanes.
 #[derive(Clone, Copy, Debug)]
 pub struct WoopRay4 {
+    /// The origin in the permuted order: `o[k[0]], o[k[1]], o[k[2]]` (read
+    /// at fixed places by every pack test, where `o[k[i]]` needed its
+    /// address worked out).
     o: [F4; 3],
     k: [usize; 3],
     s: [F4; 3],
@@ -159,7 +162,7 @@ pub struct WoopRay4 {
 
 impl WoopRay4 {
     pub fn new(r: &WoopRay<f32>) -> WoopRay4 {
-        WoopRay4 { o: r.o.map(F4::splat), k: r.k, s: r.s.map(F4::splat) }
+        WoopRay4 { o: r.k.map(|k| F4::splat(r.o[k])), k: r.k, s: r.s.map(F4::splat) }
     }
 }
 
@@ -171,7 +174,7 @@ impl WoopRay4 {
 #[inline(always)]
 pub fn intersect4(r: &WoopRay4, tri: &Tri4, t_min: F4, t_max: F4) -> (u32, F4, u32) {
     let [kx, ky, kz] = r.k;
-    let sub = |p: &[F4; 3]| [p[kx] - r.o[kx], p[ky] - r.o[ky], p[kz] - r.o[kz]];
+    let sub = |p: &[F4; 3]| [p[kx] - r.o[0], p[ky] - r.o[1], p[kz] - r.o[2]];
     let a = sub(&tri.v[0]);
     let b = sub(&tri.v[1]);
     let c = sub(&tri.v[2]);

@@ -810,7 +810,11 @@ impl World {
     /// inlined test ([`Probe::Sphere`]). On the 10,000 spheres (octree, 160
     /// x 120, 4 x 4 at threshold 0.1) closest hit went from 1,313 to 1,229
     /// instructions per ray; Whitted's whole render from 397.8 M to 395.8 M.
+    /// Cold, so that the walks keep their registers across the leaf steps
+    /// and save them only around the call: the scene BVH's closest hit on
+    /// the same spheres 891 -> 857 per ray, Whitted 392.7 M -> 389.8 M.
     #[inline(never)]
+    #[cold]
     fn hit_top_outlined(
         &self,
         top: Top,

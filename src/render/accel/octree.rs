@@ -98,9 +98,10 @@ type Oct = SplitNode<8, 2>;
 /// took about 40 of the 86 instructions of a chunk on 10,000 spheres, and
 /// four cache lines to this chunk's two. The planes are `f32`, rounded
 /// outwards: the box stays conservative (the exact test decides), and an
-/// entry costs 28 bytes, against 4 per entry and 64 per object for boxes
-/// kept once per object, which is less wherever objects are listed in
-/// fewer than three leaves on average.
+/// entry costs 32 bytes (28 and its share of the chunk's padding to 128),
+/// against 4 per entry and 64 per object for boxes kept once per object,
+/// which is less wherever objects are listed in fewer than about 2.3
+/// leaves on average.
 ///
 /// Tested before the object itself, the box spares the exact test (a
 /// division and a square root for a sphere) for most objects of a leaf the
@@ -112,6 +113,9 @@ struct Chunk {
     objects: [u32; 4],
     planes: [[f32; 4]; 6],
 }
+
+// Two cache lines: the memory figures of docs/renderer.md count on it.
+const _: () = assert!(size_of::<Chunk>() == 128);
 
 impl Chunk {
     /// The chunk of `objects`, their boxes' planes taken from `rounded`

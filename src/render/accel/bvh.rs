@@ -167,6 +167,13 @@ impl<R: Real> BoxRay<R> {
             ],
         }
     }
+
+    /// The direction's octant: bit `k` set where component `k` is negative
+    /// (as in `neg`).
+    #[inline(always)]
+    pub fn octant(&self) -> usize {
+        self.neg[0] & 1 | (self.neg[1] & 1) << 1 | (self.neg[2] & 1) << 2
+    }
 }
 
 /// SAH splits stop at this depth; deeper nodes split at the median, so the

@@ -26,7 +26,7 @@
 //!   cells listing more than [`MAX_LISTED`] objects (where the scene tree
 //!   prunes better than a list).
 
-use super::Aabb;
+use super::{Aabb, Real};
 use glam::DVec3;
 
 /// A cell with more objects than this sends its shadow rays through the
@@ -62,13 +62,6 @@ pub struct Entry {
     /// Distance from the light's centre to the object's (ungrown) box,
     /// rounded down.
     pub near: f32,
-}
-
-/// `x` (a distance, `>= 0`) rounded to an `f32` no greater than it.
-fn f32_down(x: f64) -> f32 {
-    let f = x as f32;
-    // Rounded up, so `f > 0`: the next `f32` below has the bits below.
-    if f as f64 > x { f32::from_bits(f.to_bits() - 1) } else { f }
 }
 
 /// The objects a shadow segment may cross, nearest first; objects with
@@ -179,7 +172,7 @@ impl LightBuffer {
                     b.min[k] = b.min[k].max(clip.min[k]);
                     b.max[k] = b.max[k].min(clip.max[k]);
                 }
-                (Entry { object, near: f32_down(distance_to_box(centre, &b)) }, b)
+                (Entry { object, near: f32::from_f64_down(distance_to_box(centre, &b)) }, b)
             })
             .filter(|(_, b)| (0..3).all(|k| b.min[k] <= b.max[k]))
             .collect();

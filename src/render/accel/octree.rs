@@ -129,31 +129,7 @@ impl Chunk {
 /// A box's planes (`3 side + axis`) as `f32`, rounded outwards: once per
 /// object, not per chunk (an object may be listed in thousands).
 fn rounded_planes(b: &Aabb<f64>) -> [f32; 6] {
-    std::array::from_fn(|p| if p < 3 { round_down(b.min[p]) } else { round_up(b.max[p - 3]) })
-}
-
-/// The largest `f32` at most `x` (`-inf` below the range).
-fn round_down(x: f64) -> f32 {
-    let f = x as f32;
-    if f as f64 > x { next_f32(f, false) } else { f }
-}
-
-/// The smallest `f32` at least `x` (`+inf` above the range).
-fn round_up(x: f64) -> f32 {
-    let f = x as f32;
-    if (f as f64) < x { next_f32(f, true) } else { f }
-}
-
-/// The neighbour of `f` (not NaN) above or below it (`f32::next_up` and
-/// `next_down` are newer than the crate's minimum Rust version).
-fn next_f32(f: f32, up: bool) -> f32 {
-    if f == 0.0 {
-        let tiny = f32::from_bits(1);
-        return if up { tiny } else { -tiny };
-    }
-    // Away from zero the magnitude, and with it the bit pattern, grows.
-    let bits = f.to_bits();
-    f32::from_bits(if (f > 0.0) == up { bits + 1 } else { bits - 1 })
+    std::array::from_fn(|p| if p < 3 { f32::from_f64_down(b.min[p]) } else { f32::from_f64_up(b.max[p - 3]) })
 }
 
 /// `plane_offsets(row)[flip]`: the byte offsets of the planes a ray enters
@@ -200,7 +176,7 @@ struct RayLanes<L> {
 impl<L: Lanes<4, f64>> RayLanes<L> {
     #[inline(always)]
     fn new(ray: &BoxRay<f64>, t_min: f64) -> RayLanes<L> {
-        let flip = ray.neg[0] & 1 | (ray.neg[1] & 1) << 1 | (ray.neg[2] & 1) << 2;
+        let flip = ray.octant();
         RayLanes {
             o: ray.o.map(L::splat),
             inv: ray.inv_d.map(L::splat),
@@ -621,7 +597,7 @@ impl Octree {
         let current = *current;
         // In the frame where the ray is mirrored so that every direction
         // component is non-negative, `flip` maps child indices back.
-        let flip = ray.neg[0] & 1 | (ray.neg[1] & 1) << 1 | (ray.neg[2] & 1) << 2;
+        let flip = ray.octant();
         let r = RayLanes::<L>::new(ray, t_min);
         // Entries are written before they are read (below `sp`), so the
         // stack needs no initialisation.
@@ -972,16 +948,19 @@ mod tests {
 
     #[test]
     fn rounding_outwards_gives_the_nearest_f32_on_the_outer_side() {
+        // The rounding of the chunks' planes (`Real` for `f32`).
+        use super::super::next_toward_neg_inf;
+        let next_up = |f: f32| -next_toward_neg_inf(-f);
         let mut stream = Stream::new(3);
         let specials = [0.0, -0.0, 1e-320, -1e-320, 1e39, -1e39, f64::INFINITY, f64::NEG_INFINITY, 0.1, -0.1];
         let values = specials
             .into_iter()
             .chain((0..10_000).map(|_| stream.range(-1.0, 1.0) * 10f64.powi(stream.next() as i32 % 80 - 40)));
         for x in values {
-            let (down, up) = (round_down(x), round_up(x));
+            let (down, up) = (f32::from_f64_down(x), f32::from_f64_up(x));
             assert!((down as f64) <= x && (up as f64) >= x, "{x}");
-            assert!(down == up || next_f32(down, true) == up, "{x}: {down} {up} must be neighbours");
-            assert!(down == up || next_f32(up, false) == down, "{x}: {down} {up} must be neighbours");
+            assert!(down == up || next_up(down) == up, "{x}: {down} {up} must be neighbours");
+            assert!(down == up || next_toward_neg_inf(up) == down, "{x}: {down} {up} must be neighbours");
             if x == x as f32 as f64 {
                 assert_eq!((down, up), (x as f32, x as f32));
             }
@@ -1000,11 +979,15 @@ mod tests {
         let chunks: Vec<Chunk> = (0..boxes.len() as u32 / 4)
             .map(|c| Chunk::new(std::array::from_fn(|j| 4 * c + j as u32), &planes))
             .collect();
+        // The boxes the chunks hold, for the scalar test.
         let rounded: Vec<Aabb<f64>> = boxes
             .iter()
-            .map(|b| {
-                let r =
-                    Aabb { min: b.min.map(|x| round_down(x) as f64), max: b.max.map(|x| round_up(x) as f64) };
+            .zip(&planes)
+            .map(|(b, p)| {
+                let r = Aabb {
+                    min: std::array::from_fn(|k| p[k] as f64),
+                    max: std::array::from_fn(|k| p[3 + k] as f64),
+                };
                 assert!((0..3).all(|k| r.min[k] <= b.min[k] && r.max[k] >= b.max[k]));
                 r
             })

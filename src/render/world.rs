@@ -29,7 +29,7 @@ use super::accel::{Aabb, BoxRay, Bvh, Node};
 use super::camera::Camera;
 use super::geometry::csg::{CsgScratch, compose};
 use super::geometry::polyhedron::Isa;
-use super::geometry::{CsgNode, CsgTree, Geom, Interval, Mesh, Transform, is_finite};
+use super::geometry::{CsgNode, CsgTree, Geom, Interval, Mesh, Transform, is_finite, plane, sphere};
 use super::light::PointLight;
 use super::material::Material;
 use super::ray::{Hit, NO_LEAF, Ray};
@@ -85,6 +85,20 @@ pub enum Top {
 pub enum Probe {
     Sphere { c: DVec3, r: f64, leaf: u32 },
     Top(Top),
+}
+
+/// An object as a light buffer's shadow rays test it. An untransformed
+/// sphere or plane carries its shape and `kt`, so its test runs inline in
+/// the loop over a cell's list and reads this one record, as [`Probe`]
+/// does for closest hits; the test is [`Geom::for_each_hit`]'s, on the
+/// same values, so it attenuates the same. Any other object goes through
+/// its `Top` (a call), behind the slabs of its extent where its own test
+/// costs far more than a box test (CSG, meshes, quadrics).
+#[derive(Clone, Copy, Debug)]
+pub enum Blocker {
+    Sphere { c: DVec3, r: f64, kt: f64 },
+    Plane { p: DVec3, n: DVec3, kt: f64 },
+    Top(Top, Option<Node<f64>>),
 }
 
 /// What kind of surface a primitive is, for [`World::own_blocker`].
@@ -149,10 +163,8 @@ pub struct World {
     ///
     /// [`Accel::None`]: super::Accel::None
     pub light_buffers: Vec<LightBuffer>,
-    /// What a light buffer's entry names: the object, and for objects whose
-    /// own test costs far more than a box test (CSG, meshes, quadrics) the
-    /// slabs of its extent, tested first.
-    pub buffer_objects: Vec<(Top, Option<Node<f64>>)>,
+    /// What a light buffer's entry names, per top-level object.
+    pub buffer_objects: Vec<Blocker>,
     /// Per leaf: the top-level object it is, where a shadow ray leaving its
     /// surface cannot cross it again (see [`World::own_blocker`]); `None`
     /// for CSG operands, meshes and quadrics.
@@ -592,8 +604,21 @@ impl World {
             Top::Csg(_) => true,
             Top::Leaf(l) => matches!(leaves[*l as usize].geom, Geom::Mesh(_) | Geom::Quadric { .. }),
         };
-        let buffer_objects =
-            objects.iter().map(|top| (*top, slab_of(&top_extent(top)).filter(|_| costly(top)))).collect();
+        let buffer_objects = objects
+            .iter()
+            .map(|top| match *top {
+                Top::Leaf(l) => match (&leaves[l as usize].geom, &leaves[l as usize].xf) {
+                    (&Geom::Sphere { c, r }, None) => {
+                        Blocker::Sphere { c, r, kt: leaves[l as usize].shadow_kt }
+                    }
+                    (&Geom::Plane { p, n }, None) => {
+                        Blocker::Plane { p, n, kt: leaves[l as usize].shadow_kt }
+                    }
+                    _ => Blocker::Top(*top, slab_of(&top_extent(top)).filter(|_| costly(top))),
+                },
+                Top::Csg(_) => Blocker::Top(*top, slab_of(&top_extent(top)).filter(|_| costly(top))),
+            })
+            .collect();
         let mut own_objects = vec![None; leaves.len()];
         for (i, top) in objects.iter().enumerate() {
             if let Top::Leaf(l) = top {
@@ -1033,7 +1058,31 @@ impl World {
             if e.near as f64 > b.within {
                 break;
             }
-            if e.object != own && self.attenuate_listed(e.object, &mut br, ray, t_max, scratch, &mut s) {
+            if e.object == own {
+                continue;
+            }
+            let opaque = match self.buffer_objects[e.object as usize] {
+                Blocker::Sphere { c, r, kt } => {
+                    let mut cross = |t: f64| {
+                        t > 0.0 && t < t_max && {
+                            s *= kt;
+                            s == 0.0
+                        }
+                    };
+                    sphere::line(c, r, ray.o, ray.d)
+                        .is_some_and(|(t0, t1)| cross(t0) || (t1 != t0 && cross(t1)))
+                }
+                Blocker::Plane { p, n, kt } => {
+                    plane::crossing(p, n, ray.o, ray.d, 0.0, t_max).is_some_and(|_| {
+                        s *= kt;
+                        s == 0.0
+                    })
+                }
+                Blocker::Top(top, slab) => {
+                    self.attenuate_listed(top, slab.as_ref(), &mut br, ray, t_max, scratch, &mut s)
+                }
+            };
+            if opaque {
                 break;
             }
         }
@@ -1048,22 +1097,23 @@ impl World {
     /// whichever objects the cell lists (Whitted's are spheres and a plane,
     /// without slabs).
     #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
     fn attenuate_listed(
         &self,
-        object: u32,
+        top: Top,
+        slab: Option<&Node<f64>>,
         br: &mut Option<BoxRay<f64>>,
         ray: &Ray,
         t_max: f64,
         scratch: &mut Scratch,
         s: &mut f64,
     ) -> bool {
-        let (top, slab) = &self.buffer_objects[object as usize];
         if let Some(slab) = slab
             && slab.hit(br.get_or_insert_with(|| box_ray(ray)), 0.0, t_max).is_none()
         {
             return false;
         }
-        self.attenuate_top(*top, ray, t_max, scratch, s)
+        self.attenuate_top(top, ray, t_max, scratch, s)
     }
 
     /// Multiplies `s` by the transmission of every crossing of one object;

@@ -135,8 +135,9 @@ fn rounded_planes(b: &Aabb<f64>) -> [f32; 6] {
 /// `plane_offsets(row)[flip]`: the byte offsets of the planes a ray enters
 /// (entries 0-2, by axis) and leaves (3-5) through, in six rows
 /// `3 side + axis` of `row` bytes each, where bit `k` of `flip` is set for
-/// a negative direction component `k`. A table, copied per ray: worked
-/// out from the direction, the offsets took about 45 instructions a ray.
+/// a negative direction component `k`. A table whose row a ray refers to
+/// (copied per ray, 24 instructions; worked out from the direction, the
+/// offsets took about 45).
 const fn plane_offsets(row: usize) -> [[usize; 6]; 8] {
     let mut table = [[0; 6]; 8];
     let mut flip = 0;
@@ -152,8 +153,8 @@ const fn plane_offsets(row: usize) -> [[usize; 6]; 8] {
     table
 }
 
-const NODE_PLANES: [[usize; 6]; 8] = plane_offsets(size_of::<[f64; 4]>());
-const CHUNK_PLANES: [[usize; 6]; 8] = plane_offsets(size_of::<[f32; 4]>());
+static NODE_PLANES: [[usize; 6]; 8] = plane_offsets(size_of::<[f64; 4]>());
+static CHUNK_PLANES: [[usize; 6]; 8] = plane_offsets(size_of::<[f32; 4]>());
 
 /// The per-ray data of the box tests, in lanes: the ray's own inverse
 /// direction (infinite components included), with the scalar slab test's
@@ -165,11 +166,11 @@ struct RayLanes<L> {
     /// The byte offsets, in a half of [`SplitNode::bounds`], of the planes
     /// the ray enters (`node_planes[k]`, axis `k`) and leaves
     /// (`node_planes[3 + k]`) through, and the same planes' in
-    /// [`Chunk::planes`]: worked out once per ray. As indices, each box
+    /// [`Chunk::planes`]: a row of a table, picked once per ray. As indices, each box
     /// test scaled them again (six shifts a node on 10,000 spheres, with
     /// the indices spilled).
-    node_planes: [usize; 6],
-    chunk_planes: [usize; 6],
+    node_planes: &'static [usize; 6],
+    chunk_planes: &'static [usize; 6],
     t_min: L,
 }
 
@@ -180,8 +181,8 @@ impl<L: Lanes<4, f64>> RayLanes<L> {
         RayLanes {
             o: ray.o.map(L::splat),
             inv: ray.inv_d.map(L::splat),
-            node_planes: NODE_PLANES[flip],
-            chunk_planes: CHUNK_PLANES[flip],
+            node_planes: &NODE_PLANES[flip],
+            chunk_planes: &CHUNK_PLANES[flip],
             t_min: L::splat(t_min),
         }
     }

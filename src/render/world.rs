@@ -1042,7 +1042,11 @@ impl World {
     /// [`World::transmission`] of a shadow ray whose possible blockers are
     /// `b` ([`World::light_blockers`]): those alone are tested (but `own`,
     /// see [`World::own_blocker`]), nearest to the light first, until one
-    /// is opaque or the rest lie beyond the segment.
+    /// is opaque or the rest lie beyond the segment. Inlined by force: with
+    /// the spheres' and planes' tests inline in its loop LLVM stopped
+    /// inlining it, and the call cost soft shadows (many shadow rays per
+    /// hit) 4.6% of their trace instructions.
+    #[inline(always)]
     pub fn transmission_among(
         &self,
         b: &Blockers<'_>,

@@ -23,8 +23,9 @@
 //!   only while that weight is >= the scene's threshold and its depth (the
 //!   number of bounces) is at most the maximum depth.
 
+use super::accel::beam::Beam;
 use super::light::PointLight;
-use super::ray::Ray;
+use super::ray::{Hit, Ray};
 use super::world::{Scratch, World};
 use glam::DVec3;
 
@@ -140,11 +141,14 @@ pub struct Tracer<'w> {
 }
 
 impl Tracer<'_> {
-    /// The colour seen along a primary ray.
-    /// `pixel` and `sample` seed the sample's random stream.
+    /// The colour seen along a primary ray; with `beam`, a ray from its
+    /// apex inside the beam begun by [`World::begin_beam`], whose query
+    /// finds its first hit. `pixel` and `sample` seed the sample's random
+    /// stream.
     pub fn primary(
         &self,
         ray: &Ray,
+        beam: Option<&Beam>,
         pixel: u64,
         sample: u64,
         scratch: &mut Scratch,
@@ -160,7 +164,11 @@ impl Tracer<'_> {
             scratch.rng = self.streams.pixel(pixel).sample(sample);
         }
         scratch.fanned = false;
-        self.trace(ray, 0, 1.0, scratch, counters)
+        let hit = match beam {
+            Some(beam) => self.world.intersect_in_beam(ray, beam, scratch),
+            None => self.world.intersect(ray, 0.0, f64::INFINITY, scratch),
+        };
+        self.shade(ray, hit, 0, 1.0, scratch, counters)
     }
 
     /// Whether a secondary ray of path weight `weight` leaving a hit at
@@ -188,8 +196,24 @@ impl Tracer<'_> {
         scratch: &mut Scratch,
         counters: &mut Counters,
     ) -> DVec3 {
+        let hit = self.world.intersect(ray, 0.0, f64::INFINITY, scratch);
+        self.shade(ray, hit, depth, weight, scratch, counters)
+    }
+
+    /// The colour along `ray` given its first hit ([`Tracer::trace`]'s
+    /// shading).
+    #[inline(always)]
+    fn shade(
+        &self,
+        ray: &Ray,
+        hit: Option<Hit>,
+        depth: u32,
+        weight: f64,
+        scratch: &mut Scratch,
+        counters: &mut Counters,
+    ) -> DVec3 {
         let w = self.world;
-        let Some(hit) = w.intersect(ray, 0.0, f64::INFINITY, scratch) else {
+        let Some(hit) = hit else {
             return w.background;
         };
         let s = w.surface_with(ray, &hit, self.no_skip);

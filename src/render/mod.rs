@@ -43,6 +43,7 @@ pub use film::{FileKind, Image, WriteError, write_image};
 pub use integrator::Counters;
 
 use crate::scene::Scene;
+use accel::beam::Beam;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -468,31 +469,38 @@ pub fn trace_image(
     let basis = vp.basis();
     // One pixel sample (window point s, t): a pinhole ray, or the mean over
     // the lens.
-    let sample_window =
-        |s: f64, t: f64, pixel: u64, sample: u64, scratch: &mut world::Scratch, counters: &mut Counters| {
-            let pinhole = camera.ray(s, t);
-            let Some((d, t_focus, lens)) = dof else {
-                return tracer.primary(&pinhole, pixel, sample, scratch, counters);
-            };
-            let Some(b) = basis else { return tracer.primary(&pinhole, pixel, sample, scratch, counters) };
-            let focus = camera.eye + t_focus * (camera.window_point(s, t) - camera.eye);
-            let shift = sampling::shift(d.jitter, &mut lens_streams.pixel(pixel).sample(sample));
-            let mut sum = glam::DVec3::ZERO;
-            for (k, (u1, u2)) in lens.points(shift).enumerate() {
-                let (x, y) = sampling::concentric_disk(u1, u2);
-                let origin = camera.eye + 0.5 * d.lens_diameter * (x * b.u + y * b.v);
-                let ray = ray::Ray::new(origin, (focus - origin).normalize());
-                let index = sample * lens.count() as u64 + k as u64;
-                sum += tracer.primary(&ray, pixel, index, scratch, counters);
-            }
-            sum / lens.count() as f64
+    // `beam`: the pixel's, when its pinhole rays take their first hits from
+    // a beam query.
+    let sample_window = |s: f64,
+                         t: f64,
+                         beam: Option<&Beam>,
+                         pixel: u64,
+                         sample: u64,
+                         scratch: &mut world::Scratch,
+                         counters: &mut Counters| {
+        let pinhole = camera.ray(s, t);
+        let Some((d, t_focus, lens)) = dof else {
+            return tracer.primary(&pinhole, beam, pixel, sample, scratch, counters);
         };
+        let Some(b) = basis else { return tracer.primary(&pinhole, beam, pixel, sample, scratch, counters) };
+        let focus = camera.eye + t_focus * (camera.window_point(s, t) - camera.eye);
+        let shift = sampling::shift(d.jitter, &mut lens_streams.pixel(pixel).sample(sample));
+        let mut sum = glam::DVec3::ZERO;
+        for (k, (u1, u2)) in lens.points(shift).enumerate() {
+            let (x, y) = sampling::concentric_disk(u1, u2);
+            let origin = camera.eye + 0.5 * d.lens_diameter * (x * b.u + y * b.v);
+            let ray = ray::Ray::new(origin, (focus - origin).normalize());
+            let index = sample * lens.count() as u64 + k as u64;
+            sum += tracer.primary(&ray, None, pixel, index, scratch, counters);
+        }
+        sum / lens.count() as f64
+    };
     let pixel_index = |i: u32, j: u32| j as u64 * w as u64 + i as u64;
     // The sample at the centre of pixel (i, j), with sample index `index`.
     let centre_sample =
         |i: u32, j: u32, index: u64, scratch: &mut world::Scratch, counters: &mut Counters| {
             let (s, t) = ((i as f64 + 0.5) / w as f64, (j as f64 + 0.5) / h as f64);
-            sample_window(s, t, pixel_index(i, j), index, scratch, counters)
+            sample_window(s, t, None, pixel_index(i, j), index, scratch, counters)
         };
     // A pixel's pattern: the n² points of `sampling::Pattern`, with jitter
     // shifted by one random offset per pixel.
@@ -504,10 +512,23 @@ pub fn trace_image(
                           j: u32,
                           (da, db): (f64, f64),
                           k: u32,
+                          beam: Option<&Beam>,
                           scratch: &mut world::Scratch,
                           counters: &mut Counters| {
         let (s, t) = ((i as f64 + da) / w as f64, (j as f64 + db) / h as f64);
-        sample_window(s, t, pixel_index(i, j), k as u64, scratch, counters)
+        sample_window(s, t, beam, pixel_index(i, j), k as u64, scratch, counters)
+    };
+    // The beam of pixel (i, j) with its query begun, for pinhole rays where
+    // the scene structure has beam queries (see `accel::beam`): the rays of
+    // the pattern, at `(i + da) / w` with `da` in [0, 1), lie inside it.
+    let pixel_beam = |i: u32, j: u32, scratch: &mut world::Scratch| {
+        if dof.is_some() {
+            return None;
+        }
+        let (s0, s1) = (i as f64 / w as f64, (i + 1) as f64 / w as f64);
+        let (t0, t1) = (j as f64 / h as f64, (j + 1) as f64 / h as f64);
+        let corners = [(s0, t0), (s1, t0), (s1, t1), (s0, t1)].map(|(s, t)| camera.window_point(s, t));
+        world.begin_beam(camera.eye, corners, scratch)
     };
     let finish = |c: glam::DVec3, counters: &mut Counters| {
         let v = [c.x as f32, c.y as f32, c.z as f32];
@@ -535,7 +556,7 @@ pub fn trace_image(
     let probed = sampling::probe_points(pattern);
     let probe = |i: u32, j: u32, scratch: &mut world::Scratch, counters: &mut Counters| {
         let shift = pixel_shift(i, j);
-        probed.map(|k| pattern_sample(i, j, pattern.point(k, shift), k, scratch, counters))
+        probed.map(|k| pattern_sample(i, j, pattern.point(k, shift), k, None, scratch, counters))
     };
     // The mean of all n² samples, given the probes (the first two terms of
     // the sum, so full and adaptive mode add in the same order).
@@ -543,10 +564,11 @@ pub fn trace_image(
         |i: u32, j: u32, probes: [glam::DVec3; 2], scratch: &mut world::Scratch, counters: &mut Counters| {
             counters.refined_pixels += 1;
             let shift = pixel_shift(i, j);
+            let beam = pixel_beam(i, j, scratch);
             let mut sum = probes[0] + probes[1];
             for (k, point) in pattern.points(shift).enumerate() {
                 if !probed.contains(&(k as u32)) {
-                    sum += pattern_sample(i, j, point, k as u32, scratch, counters);
+                    sum += pattern_sample(i, j, point, k as u32, beam.as_ref(), scratch, counters);
                 }
             }
             sum / pattern.count() as f64

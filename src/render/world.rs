@@ -21,6 +21,7 @@
 //! per-thread [`CsgScratch`] passed in by the caller.
 
 use super::RenderError;
+use super::accel::beam::Beam;
 use super::accel::bvh::Leaves;
 use super::accel::light_buffer::{Blockers, LightBuffer};
 use super::accel::simd::{F64x2x2, NotGreater};
@@ -83,7 +84,17 @@ pub enum Top {
 /// [`Geom::first`]'s, on the same values, so it finds the same hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Probe {
-    Sphere { c: DVec3, r: f64, leaf: u32 },
+    Sphere {
+        c: DVec3,
+        r: f64,
+        leaf: u32,
+    },
+    /// Unbounded, so only among [`World::listed_probes`].
+    Plane {
+        p: DVec3,
+        n: DVec3,
+        leaf: u32,
+    },
     Top(Top),
 }
 
@@ -151,6 +162,12 @@ pub struct World {
     /// the objects of `unbounded`, after the only bounded object (behind
     /// its box) when a scene tree over one object is skipped.
     pub listed_tops: Vec<(Top, Option<Node<f64>>)>,
+    /// `listed_tops` as a beam's rays test them ([`World::intersect_in_beam`]):
+    /// an inline probe without the slab (a plane's own test is cheaper than
+    /// its slab's, and the call to its `Top`'s test dearer than both). The
+    /// closest-hit walks keep `listed_tops`: there the inline plane cost
+    /// more than it saved (spheres-10k closest hit +0.7%).
+    pub listed_probes: Vec<(Probe, Option<Node<f64>>)>,
     pub accel: SceneAccel,
     /// Top-level objects with finite bounds, as indices into `objects`.
     pub bounded: Vec<u32>,
@@ -220,6 +237,9 @@ pub struct Scratch {
     pub fanned: bool,
     /// Which objects the current octree query has already handed out.
     pub octree_mailbox: super::accel::octree::Mailbox,
+    /// The current pixel's beam query (see [`World::intersect_in_beam`]);
+    /// always there but while a ray uses it.
+    pub beam_query: Option<Box<super::accel::octree::BeamQuery>>,
 }
 
 impl Default for Scratch {
@@ -229,6 +249,7 @@ impl Default for Scratch {
             rng: super::sampling::Rng::new(0, 0, 0),
             fanned: false,
             octree_mailbox: Default::default(),
+            beam_query: Some(Default::default()),
         }
     }
 }
@@ -578,6 +599,7 @@ impl World {
         let probe = |top: &Top| match *top {
             Top::Leaf(l) => match (&leaves[l as usize].geom, &leaves[l as usize].xf) {
                 (&Geom::Sphere { c, r }, None) => Probe::Sphere { c, r, leaf: l },
+                (&Geom::Plane { p, n }, None) => Probe::Plane { p, n, leaf: l },
                 _ => Probe::Top(*top),
             },
             Top::Csg(_) => Probe::Top(*top),
@@ -592,12 +614,19 @@ impl World {
             Top::Leaf(l) => extents[*l as usize],
             Top::Csg(c) => csg_extents[*c as usize],
         };
-        let listed_tops = lone_top
+        let listed_tops: Vec<(Top, Option<Node<f64>>)> = lone_top
             .into_iter()
             .chain(unbounded.iter().map(|&o| {
                 let top = objects[o as usize];
                 (top, slab_of(&top_extent(&top)))
             }))
+            .collect();
+        let listed_probes = listed_tops
+            .iter()
+            .map(|(top, slab)| match probe(top) {
+                Probe::Top(_) => (Probe::Top(*top), *slab),
+                inline => (inline, None),
+            })
             .collect();
         let bvh = SceneBvh::collapse(&bvh, |first, count| (first, count));
         let costly = |top: &Top| match top {
@@ -658,6 +687,7 @@ impl World {
             bvh_probes,
             octree_probes,
             listed_tops,
+            listed_probes,
             leaves,
             operands,
             meshes,
@@ -711,6 +741,63 @@ impl World {
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => unsafe { self.intersect_avx2(ray, t_min, t_max, scratch) },
         }
+    }
+
+    /// The beam from `apex` through the window quadrilateral `corners`
+    /// with its query begun, for a pixel whose primary rays all come from
+    /// `apex` inside it, for [`World::intersect_in_beam`]; `None` where the
+    /// scene structure has no beam queries (then those rays go through
+    /// [`World::intersect`]).
+    pub fn begin_beam(&self, apex: DVec3, corners: [DVec3; 4], scratch: &mut Scratch) -> Option<Beam> {
+        let SceneAccel::Octree(tree) = &self.accel else { return None };
+        let beam = Beam::new(apex, corners, tree.reach())?;
+        tree.beam_begin(&beam, scratch.beam_query.as_mut()?);
+        Some(beam)
+    }
+
+    /// [`World::intersect`] over `(0, inf)` for a primary ray of the beam
+    /// begun by [`World::begin_beam`]: the listed objects first, so their
+    /// nearest hit bounds how far the beam query must look, then the
+    /// octree's objects by the query, nearest bound first. The same hit as
+    /// [`World::intersect`]: a bounded object's hit at the listed objects'
+    /// distance wins, as it does there.
+    pub fn intersect_in_beam(&self, ray: &Ray, beam: &Beam, scratch: &mut Scratch) -> Option<Hit> {
+        let SceneAccel::Octree(tree) = &self.accel else {
+            return self.intersect(ray, 0.0, f64::INFINITY, scratch);
+        };
+        let mut best: Option<Hit> = None;
+        let mut t_listed = f64::INFINITY;
+        let mut br = None;
+        // `black_box`: LLVM otherwise made the box ray (its divisions) for
+        // every ray, with or without a slab to test.
+        let first_box_ray = || box_ray(std::hint::black_box(ray));
+        for (probe, slab) in &self.listed_probes {
+            if let Some(slab) = slab
+                && slab.hit(br.get_or_insert_with(first_box_ray), 0.0, t_listed).is_none()
+            {
+                continue;
+            }
+            if let Some(h) = self.hit_probe(probe, ray, 0.0, t_listed, scratch) {
+                t_listed = h.t;
+                best = Some(h);
+            }
+        }
+        // The next larger value: hits at `t_listed` itself count.
+        let t_max = if t_listed.is_finite() { f64::from_bits(t_listed.to_bits() + 1) } else { t_listed };
+        // Out of `scratch` while the walk's probes use it (a pointer: the
+        // query itself is several vectors).
+        let Some(mut query) = scratch.beam_query.take() else {
+            return self.intersect(ray, 0.0, f64::INFINITY, scratch);
+        };
+        tree.beam_closest(beam, &mut query, t_max, |i, t_max| {
+            let probe = &self.octree_probes[i as usize];
+            if let Some(h) = self.hit_probe(probe, ray, 0.0, *t_max, scratch) {
+                *t_max = h.t;
+                best = Some(h);
+            }
+        });
+        scratch.beam_query = Some(query);
+        best
     }
 
     /// [`World::intersect_in`] in SSE2 halves, a function of its own like
@@ -821,6 +908,10 @@ impl World {
         match *probe {
             Probe::Sphere { c, r, leaf } => {
                 let t = super::geometry::sphere::first(c, r, ray.o, ray.d, t_min, t_max)?;
+                Some(Hit { t, leaf, sub: 0, flip: false })
+            }
+            Probe::Plane { p, n, leaf } => {
+                let t = plane::crossing(p, n, ray.o, ray.d, t_min, t_max)?;
                 Some(Hit { t, leaf, sub: 0, flip: false })
             }
             Probe::Top(top) => self.hit_top_outlined(top, ray, t_min, t_max, scratch),
@@ -1653,6 +1744,50 @@ mod tests {
             // ...and the same transmission up to the order of the factors.
             let (g, w) = (f64::from_bits(got.1), f64::from_bits(want.1));
             assert!((g - w).abs() <= 1e-15, "{g} {w}");
+        }
+    }
+
+    /// A pixel's rays take the same nearest hit from its beam query as from
+    /// the octree's walk: on 2,000 spheres over a floor and on the showcase
+    /// (every kind of object: transforms, CSG, a mesh, unbounded ones), for
+    /// points all over each pixel, its corners and edges included.
+    #[test]
+    fn beam_queries_find_the_hits_of_the_walk() {
+        let showcase = crate::syntax::parse_str(include_str!("../../fixtures/showcase.scene"));
+        for scene in [spheres(2000), showcase.scene.expect("the showcase parses")] {
+            let world = World::build_with(&scene, Path::new("."), false, Accel::Octree).unwrap();
+            let camera = world.camera;
+            let (w, h) = (40, 30);
+            let mut rng = Rng::new(23, 0, 0);
+            let mut scratch = Scratch::default();
+            let (mut rays, mut hits) = (0, 0);
+            for j in 0..h {
+                for i in 0..w {
+                    let (s0, t0) = (i as f64 / w as f64, j as f64 / h as f64);
+                    let (s1, t1) = ((i + 1) as f64 / w as f64, (j + 1) as f64 / h as f64);
+                    let corners =
+                        [(s0, t0), (s1, t0), (s1, t1), (s0, t1)].map(|(s, t)| camera.window_point(s, t));
+                    let beam =
+                        world.begin_beam(camera.eye, corners, &mut scratch).expect("an octree has beams");
+                    for k in 0..12 {
+                        let (da, db) = match k {
+                            0 => (0.0, 0.0),
+                            1 => (0.0, rng.next_f64()),
+                            2 => (rng.next_f64(), 0.0),
+                            3 => (0.5, 0.5),
+                            _ => (rng.next_f64(), rng.next_f64()),
+                        };
+                        let ray = camera.ray((i as f64 + da) / w as f64, (j as f64 + db) / h as f64);
+                        let want = world.intersect(&ray, 0.0, f64::INFINITY, &mut scratch);
+                        let got = world.intersect_in_beam(&ray, &beam, &mut scratch);
+                        let key = |h: Option<Hit>| h.map(|h| (h.t.to_bits(), h.leaf, h.sub, h.flip));
+                        assert_eq!(key(got), key(want), "pixel ({i}, {j}) at ({da}, {db})");
+                        rays += 1;
+                        hits += want.is_some() as usize;
+                    }
+                }
+            }
+            assert!(hits > rays / 3, "{hits} of {rays}");
         }
     }
 }

@@ -13,6 +13,7 @@
 //!   `f64`: a far-away camera and a tiny object must not lose the object to
 //!   the rounding of the ray origin to `f32`.
 
+pub mod beam;
 pub mod bvh;
 pub mod light_buffer;
 pub mod octree;

@@ -458,6 +458,15 @@ mod imp64 {
         }
     }
 
+    impl std::ops::Add for F64x2 {
+        type Output = F64x2;
+        #[inline(always)]
+        #[allow(unused_unsafe)]
+        fn add(self, o: F64x2) -> F64x2 {
+            unsafe { F64x2(_mm_add_pd(self.0, o.0)) }
+        }
+    }
+
     impl std::ops::Mul for F64x2 {
         type Output = F64x2;
         #[inline(always)]
@@ -524,6 +533,14 @@ mod imp64 {
         }
     }
 
+    impl std::ops::Add for F64x2 {
+        type Output = F64x2;
+        #[inline(always)]
+        fn add(self, o: F64x2) -> F64x2 {
+            self.map(o, |a, b| a + b)
+        }
+    }
+
     impl std::ops::Mul for F64x2 {
         type Output = F64x2;
         #[inline(always)]
@@ -545,6 +562,14 @@ impl Sub for F64x2x2 {
     #[inline(always)]
     fn sub(self, o: F64x2x2) -> F64x2x2 {
         F64x2x2(self.0 - o.0, self.1 - o.1)
+    }
+}
+
+impl std::ops::Add for F64x2x2 {
+    type Output = F64x2x2;
+    #[inline(always)]
+    fn add(self, o: F64x2x2) -> F64x2x2 {
+        F64x2x2(self.0 + o.0, self.1 + o.1)
     }
 }
 

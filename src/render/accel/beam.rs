@@ -1,0 +1,192 @@
+//! Pixel beams: the pyramid from the eye through one pixel's rectangle of
+//! the view window, which holds every pinhole primary ray of that pixel
+//! (its anti-aliasing samples, jittered or not, stay inside the pixel).
+//!
+//! A refined pixel traces many rays through the same few objects, and each
+//! ray's closest-hit walk descends the scene structure from its root again.
+//! A beam query ([`super::octree::BeamQuery`]) walks the structure once per
+//! pixel instead, nearest first and only as far as the pixel's rays need,
+//! and hands each ray the objects the beam may meet in order of their
+//! distance from the eye, so a ray stops at the first object that lies
+//! beyond its nearest hit.
+//!
+//! Both tests here are conservative (they never drop a box a ray of the
+//! pixel meets): the side test keeps a relative slack far larger than the
+//! rounding of the planes, the rays and the boxes, and the distance bound is
+//! shrunk by more than its rounding.
+
+use super::Aabb;
+use super::simd::{F64x2x2, Lanes};
+use glam::DVec3;
+use std::ops::Add;
+
+/// Relative slack of the side test and of the distance bound: rounding
+/// moves a computed ray, plane or distance by about 1e-16 of the
+/// coordinates' magnitude; this is 1e-9.
+const SLACK: f64 = 1e-9;
+
+/// The pyramid with apex `apex` bounded by four planes through it: a point
+/// `x` is inside where `n_k . x >= n_k . apex` for every plane `k`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Beam {
+    pub apex: DVec3,
+    /// The planes' inward normals.
+    normals: [[f64; 3]; 4],
+    /// Per plane and axis, the row (`3 side + axis`, as in boxes side by
+    /// side: minima, then maxima) of a box's corner farthest along the
+    /// normal: the maximum where the normal's component is >= 0.
+    rows: [[usize; 3]; 4],
+    /// Per plane: `n_k . apex` less the slack a box may lie outside the
+    /// plane by and still be kept, for boxes within `reach` of the origin
+    /// (see [`Beam::new`]).
+    thresholds: [f64; 4],
+}
+
+impl Beam {
+    /// The beam from `apex` through the convex quadrilateral `corners`
+    /// (in order around it, either way round), for boxes whose coordinates
+    /// are at most `reach` in magnitude; `None` where the apex lies in the
+    /// quadrilateral's plane or a value is not finite.
+    pub fn new(apex: DVec3, corners: [DVec3; 4], reach: f64) -> Option<Beam> {
+        let centre = corners.iter().fold(DVec3::ZERO, |s, &c| s + 0.25 * c);
+        let normals: [DVec3; 4] = std::array::from_fn(|k| {
+            let n = (corners[k] - apex).cross(corners[(k + 1) % 4] - apex);
+            // Inward: towards the quadrilateral's centre.
+            if n.dot(centre - apex) >= 0.0 { n } else { -n }
+        });
+        // The products `n . x` of the test carry an error of about 1e-16
+        // of `|n| |x|`, and so does `n . apex`.
+        let scale = reach + apex.abs().max_element();
+        let thresholds = normals.map(|n| n.dot(apex) - SLACK * n.length() * scale);
+        let inside =
+            normals.iter().all(|n| n.dot(centre - apex) > 0.0) && thresholds.iter().all(|t| t.is_finite());
+        inside.then_some(Beam {
+            apex,
+            normals: normals.map(|n| n.to_array()),
+            rows: normals.map(|n| std::array::from_fn(|a| if n[a] >= 0.0 { 3 + a } else { a })),
+            thresholds,
+        })
+    }
+
+    /// Whether the box may hold a point of the beam (false only when the
+    /// whole box lies outside one of the four planes).
+    pub fn may_meet(&self, b: &Aabb<f64>) -> bool {
+        self.may_meet_lanes(|r| F64x2x2::splat(if r < 3 { b.min[r] } else { b.max[r - 3] })) & 1 == 1
+    }
+
+    /// [`Beam::may_meet`] on four boxes side by side, `row(3 side + axis)`
+    /// (minima, then maxima; a box per lane; `row` is only called with
+    /// indices below 6): bit `j` set where box `j` may meet the beam. Rows
+    /// are read where they are (a copy of the six took a spill of each).
+    #[inline(always)]
+    pub fn may_meet_lanes<L: Lanes<4, f64> + Add<Output = L>>(&self, row: impl Fn(usize) -> L) -> u32 {
+        let mut keep = 0b1111;
+        for k in 0..4 {
+            let [x, y, z] = self.rows[k];
+            let n = self.normals[k];
+            let far = row(x) * L::splat(n[0]) + row(y) * L::splat(n[1]) + row(z) * L::splat(n[2]);
+            keep &= L::splat(self.thresholds[k]).le_mask(far);
+        }
+        keep
+    }
+
+    /// A lower bound on the distance from the apex to any point of the box
+    /// (0 with the apex inside): no ray from the apex with a unit direction
+    /// meets the box before this parameter.
+    pub fn distance_bound(&self, b: &Aabb<f64>) -> f64 {
+        self.distance_bounds(|r| F64x2x2::splat(if r < 3 { b.min[r] } else { b.max[r - 3] }))[0]
+    }
+
+    /// [`Beam::distance_bound`] of four boxes side by side (as in
+    /// [`Beam::may_meet_lanes`]).
+    #[inline(always)]
+    pub fn distance_bounds<L: Lanes<4, f64> + Add<Output = L>>(&self, row: impl Fn(usize) -> L) -> [f64; 4] {
+        let zero = L::splat(0.0);
+        let gap = |a: usize| {
+            let apex = L::splat(self.apex[a]);
+            (row(a) - apex).max(apex - row(3 + a)).max(zero)
+        };
+        let (x, y, z) = (gap(0), gap(1), gap(2));
+        (x * x + y * y + z * z).to_array().map(|d2| {
+            let d = d2.sqrt();
+            if d > 0.0 { d * (1.0 - SLACK) } else { 0.0 }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::sampling::Rng;
+
+    fn unit_beam() -> Beam {
+        // From the origin through the square [-1, 1]² at z = -1.
+        let c = |x: f64, y: f64| DVec3::new(x, y, -1.0);
+        Beam::new(DVec3::ZERO, [c(-1.0, -1.0), c(1.0, -1.0), c(1.0, 1.0), c(-1.0, 1.0)], 10.0).unwrap()
+    }
+
+    fn cube(c: DVec3, h: f64) -> Aabb<f64> {
+        Aabb { min: (c - DVec3::splat(h)).to_array(), max: (c + DVec3::splat(h)).to_array() }
+    }
+
+    #[test]
+    fn boxes_inside_outside_and_behind() {
+        let beam = unit_beam();
+        assert!(beam.may_meet(&cube(DVec3::new(0.0, 0.0, -5.0), 0.1)));
+        // Beside the pyramid, above it, behind the apex.
+        assert!(!beam.may_meet(&cube(DVec3::new(3.0, 0.0, -1.0), 0.5)));
+        assert!(!beam.may_meet(&cube(DVec3::new(0.0, 4.0, -2.0), 0.5)));
+        assert!(!beam.may_meet(&cube(DVec3::new(0.0, 0.0, 5.0), 1.0)));
+        // Straddling a side plane; around the apex.
+        assert!(beam.may_meet(&cube(DVec3::new(2.0, 0.0, -1.5), 0.6)));
+        assert!(beam.may_meet(&cube(DVec3::ZERO, 0.1)));
+        assert_eq!(beam.distance_bound(&cube(DVec3::ZERO, 0.1)), 0.0);
+        let d = beam.distance_bound(&cube(DVec3::new(0.0, 0.0, -5.0), 1.0));
+        assert!(d <= 4.0 && d > 4.0 * (1.0 - 1e-8));
+    }
+
+    #[test]
+    fn corners_in_either_order_make_the_same_beam() {
+        let c = |x: f64, y: f64| DVec3::new(x, y, -1.0);
+        let reversed =
+            Beam::new(DVec3::ZERO, [c(-1.0, 1.0), c(1.0, 1.0), c(1.0, -1.0), c(-1.0, -1.0)], 10.0).unwrap();
+        let beam = unit_beam();
+        let mut rng = Rng::new(3, 0, 0);
+        for _ in 0..1000 {
+            let mut r = || 6.0 * rng.next_f64() - 3.0;
+            let b = cube(DVec3::new(r(), r(), r()), 0.3);
+            assert_eq!(beam.may_meet(&b), reversed.may_meet(&b));
+        }
+        // The apex in the corners' plane.
+        assert!(
+            Beam::new(c(0.0, 0.0), [c(-1.0, -1.0), c(1.0, -1.0), c(1.0, 1.0), c(-1.0, 1.0)], 10.0).is_none()
+        );
+    }
+
+    /// Every box that a ray through the quadrilateral meets is kept, and
+    /// the ray meets it no nearer than the bound: rays aimed at random
+    /// points of the square (its edges and corners included), boxes around
+    /// random points of those rays, some of them tiny and far away.
+    #[test]
+    fn boxes_met_by_a_ray_through_the_pixel_are_kept() {
+        let mut rng = Rng::new(7, 0, 0);
+        let apex = DVec3::new(1e3, -2e3, 5e2);
+        let (corner, across, down) =
+            (apex + DVec3::new(-0.01, 0.01, -1.0), DVec3::new(0.02, 0.0, 0.0), DVec3::new(0.0, -0.02, 0.0));
+        let beam =
+            Beam::new(apex, [corner, corner + across, corner + across + down, corner + down], 1e5).unwrap();
+        let edges = [0.0, 1.0, 0.5, 1e-12, 1.0 - 1e-12];
+        for n in 0..20_000 {
+            let pick = |rng: &mut Rng| {
+                if n % 4 == 0 { edges[(rng.next_u64() % 5) as usize] } else { rng.next_f64() }
+            };
+            let (s, t) = (pick(&mut rng), pick(&mut rng));
+            let d = (corner + s * across + t * down - apex).normalize();
+            let along = 10f64.powf(6.0 * rng.next_f64() - 2.0);
+            let h = along * 10f64.powf(-6.0 * rng.next_f64() - 3.0);
+            let b = cube(apex + along * d, h);
+            assert!(beam.may_meet(&b), "{s} {t} {along} {h}");
+            assert!(beam.distance_bound(&b) <= along, "{s} {t} {along} {h}");
+        }
+    }
+}

@@ -21,7 +21,7 @@
 //! per-thread [`CsgScratch`] passed in by the caller.
 
 use super::RenderError;
-use super::accel::beam::Beam;
+use super::accel::beam::{Beam, BeamQuery, BeamTree};
 use super::accel::bvh::Leaves;
 use super::accel::light_buffer::{Blockers, LightBuffer};
 use super::accel::simd::{F64x2x2, NotGreater};
@@ -239,7 +239,7 @@ pub struct Scratch {
     pub octree_mailbox: super::accel::octree::Mailbox,
     /// The current pixel's beam query (see [`World::intersect_in_beam`]);
     /// always there but while a ray uses it.
-    pub beam_query: Option<Box<super::accel::octree::BeamQuery>>,
+    pub beam_query: Option<Box<BeamQuery>>,
 }
 
 impl Default for Scratch {
@@ -749,22 +749,51 @@ impl World {
     /// scene structure has no beam queries (then those rays go through
     /// [`World::intersect`]).
     pub fn begin_beam(&self, apex: DVec3, corners: [DVec3; 4], scratch: &mut Scratch) -> Option<Beam> {
-        let SceneAccel::Octree(tree) = &self.accel else { return None };
-        let beam = Beam::new(apex, corners, tree.reach())?;
-        tree.beam_begin(&beam, scratch.beam_query.as_mut()?);
-        Some(beam)
+        fn begin(
+            tree: &impl BeamTree,
+            apex: DVec3,
+            corners: [DVec3; 4],
+            query: &mut BeamQuery,
+        ) -> Option<Beam> {
+            let beam = Beam::new(apex, corners, tree.reach())?;
+            query.begin(tree, &beam);
+            Some(beam)
+        }
+        let query = scratch.beam_query.as_mut()?;
+        match &self.accel {
+            SceneAccel::Octree(tree) => begin(tree, apex, corners, query),
+            SceneAccel::Bvh if !self.bvh.is_empty() => begin(&self.bvh, apex, corners, query),
+            _ => None,
+        }
     }
 
     /// [`World::intersect`] over `(0, inf)` for a primary ray of the beam
     /// begun by [`World::begin_beam`]: the listed objects first, so their
-    /// nearest hit bounds how far the beam query must look, then the
-    /// octree's objects by the query, nearest bound first. The same hit as
+    /// nearest hit bounds how far the beam query must look, then the scene
+    /// structure's objects by the query, nearest bound first. The same hit as
     /// [`World::intersect`]: a bounded object's hit at the listed objects'
     /// distance wins, as it does there.
     pub fn intersect_in_beam(&self, ray: &Ray, beam: &Beam, scratch: &mut Scratch) -> Option<Hit> {
-        let SceneAccel::Octree(tree) = &self.accel else {
-            return self.intersect(ray, 0.0, f64::INFINITY, scratch);
-        };
+        // One build per structure, each with its walk inlined.
+        match &self.accel {
+            SceneAccel::Octree(tree) => {
+                self.intersect_in_beam_of(tree, &self.octree_probes, ray, beam, scratch)
+            }
+            _ => self.intersect_in_beam_of(&self.bvh, &self.bvh_probes, ray, beam, scratch),
+        }
+    }
+
+    /// [`World::intersect_in_beam`] with the query's objects those of
+    /// `tree`, tested from `probes`.
+    #[inline(always)]
+    fn intersect_in_beam_of(
+        &self,
+        tree: &impl BeamTree,
+        probes: &[Probe],
+        ray: &Ray,
+        beam: &Beam,
+        scratch: &mut Scratch,
+    ) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_listed = f64::INFINITY;
         let mut br = None;
@@ -789,9 +818,8 @@ impl World {
         let Some(mut query) = scratch.beam_query.take() else {
             return self.intersect(ray, 0.0, f64::INFINITY, scratch);
         };
-        tree.beam_closest(beam, &mut query, t_max, |i, t_max| {
-            let probe = &self.octree_probes[i as usize];
-            if let Some(h) = self.hit_probe(probe, ray, 0.0, *t_max, scratch) {
+        query.closest(tree, beam, t_max, |i, t_max| {
+            if let Some(h) = self.hit_probe(&probes[i as usize], ray, 0.0, *t_max, scratch) {
                 *t_max = h.t;
                 best = Some(h);
             }
@@ -1748,14 +1776,16 @@ mod tests {
     }
 
     /// A pixel's rays take the same nearest hit from its beam query as from
-    /// the octree's walk: on 2,000 spheres over a floor and on the showcase
-    /// (every kind of object: transforms, CSG, a mesh, unbounded ones), for
-    /// points all over each pixel, its corners and edges included.
+    /// the walks of the octree and of the scene BVH: on 2,000 spheres over a
+    /// floor and on the showcase (every kind of object: transforms, CSG, a
+    /// mesh, unbounded ones), for points all over each pixel, its corners
+    /// and edges included.
     #[test]
     fn beam_queries_find_the_hits_of_the_walk() {
         let showcase = crate::syntax::parse_str(include_str!("../../fixtures/showcase.scene"));
-        for scene in [spheres(2000), showcase.scene.expect("the showcase parses")] {
-            let world = World::build_with(&scene, Path::new("."), false, Accel::Octree).unwrap();
+        let scenes = [spheres(2000), showcase.scene.expect("the showcase parses")];
+        for (scene, accel) in scenes.iter().flat_map(|s| [(s, Accel::Octree), (s, Accel::Bvh)]) {
+            let world = World::build_with(scene, Path::new("."), false, accel).unwrap();
             let camera = world.camera;
             let (w, h) = (40, 30);
             let mut rng = Rng::new(23, 0, 0);
@@ -1787,7 +1817,7 @@ mod tests {
                     }
                 }
             }
-            assert!(hits > rays / 3, "{hits} of {rays}");
+            assert!(hits > rays / 3, "{accel:?}: {hits} of {rays}");
         }
     }
 }

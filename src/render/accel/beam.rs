@@ -18,6 +18,8 @@
 use super::Aabb;
 use super::simd::{F64x2x2, Lanes};
 use glam::DVec3;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 use std::ops::Add;
 
 /// Relative slack of the side test and of the distance bound: rounding
@@ -111,6 +113,136 @@ impl Beam {
             let d = d2.sqrt();
             if d > 0.0 { d * (1.0 - SLACK) } else { 0.0 }
         })
+    }
+}
+
+/// A scene structure a beam query can walk: cells `(index, count)`, as
+/// the structure's walks name them.
+pub trait BeamTree {
+    /// The number of objects a query stamps ([`BeamCells::first_meeting`]):
+    /// 0 for a structure that holds each object in one cell only.
+    fn stamped_objects(&self) -> usize;
+    /// The largest magnitude of a coordinate of any box in the structure.
+    fn reach(&self) -> f64;
+    /// The root cell and its distance bound, unless the beam misses it.
+    fn beam_root(&self, beam: &Beam) -> Option<(f64, (u32, u32))>;
+    /// Opens `cell`: its child cells the beam may meet into
+    /// [`BeamCells::wait`], its objects into [`BeamCells::found`].
+    fn beam_open(&self, beam: &Beam, cell: (u32, u32), cells: &mut BeamCells);
+}
+
+/// What a [`BeamTree`] fills when it opens a cell.
+#[derive(Clone, Debug, Default)]
+pub struct BeamCells {
+    /// `(bound bits, index, count)`: the cells not opened yet (a bound is
+    /// `>= 0`, so its bits order as the value).
+    waiting: BinaryHeap<Reverse<(u64, u32, u32)>>,
+    /// `(bound, object)`, bounds non-decreasing.
+    found: Vec<(f64, u32)>,
+    /// Per object, the query it was last found by (for structures that
+    /// list an object in several cells).
+    stamps: Vec<u32>,
+    current: u32,
+}
+
+impl BeamCells {
+    /// A cell the beam may meet, not before `bound`.
+    #[inline(always)]
+    pub fn wait(&mut self, bound: f64, cell: (u32, u32)) {
+        self.waiting.push(Reverse((bound.to_bits(), cell.0, cell.1)));
+    }
+
+    /// An object the beam may meet, not before `bound`: at its place by
+    /// bound, which is never before the objects the current ray has
+    /// visited (those have bounds below the nearest waiting cell's, and
+    /// this one's cell was that cell).
+    #[inline(always)]
+    pub fn found(&mut self, bound: f64, object: u32) {
+        let at = self.found.partition_point(|&(f, _)| f <= bound);
+        self.found.insert(at, (bound, object));
+    }
+
+    /// Whether this query meets `object` for the first time (and marks it).
+    #[inline(always)]
+    pub fn first_meeting(&mut self, object: u32) -> bool {
+        let stamp = &mut self.stamps[object as usize];
+        let first = *stamp != self.current;
+        *stamp = self.current;
+        first
+    }
+}
+
+/// Per-thread state of a beam query: the cells of the structure the beam
+/// may meet that no ray of it has needed yet, and the objects found so far.
+#[derive(Clone, Debug, Default)]
+pub struct BeamQuery {
+    cells: BeamCells,
+}
+
+impl BeamQuery {
+    /// Starts the query of `beam` over `tree`; costs nothing until a ray
+    /// asks ([`BeamQuery::closest`]).
+    pub fn begin(&mut self, tree: &impl BeamTree, beam: &Beam) {
+        let c = &mut self.cells;
+        c.waiting.clear();
+        c.found.clear();
+        if c.stamps.len() < tree.stamped_objects() {
+            c.stamps.resize(tree.stamped_objects(), 0);
+        }
+        c.current = c.current.wrapping_add(1);
+        if c.current == 0 {
+            // After 2^32 queries old stamps could match again.
+            c.stamps.fill(0);
+            c.current = 1;
+        }
+        if let Some((bound, root)) = tree.beam_root(beam) {
+            c.wait(bound, root);
+        }
+    }
+
+    /// For a ray from the beam's apex with a unit direction inside the
+    /// beam: `visit(object, &mut t_max)`, which may shrink `t_max`, for
+    /// every object the beam may meet whose distance bound is below `t_max`,
+    /// once each, nearest bound first; so every object the ray meets in
+    /// `(0, t_max)` is visited. Cells are opened only as far as the rays so
+    /// far have needed: what they held stays in the query for the next ray.
+    #[inline(always)]
+    pub fn closest(
+        &mut self,
+        tree: &impl BeamTree,
+        beam: &Beam,
+        mut t_max: f64,
+        mut visit: impl FnMut(u32, &mut f64),
+    ) {
+        let mut next = 0;
+        loop {
+            let c = &mut self.cells;
+            let cell = c.waiting.peek().map_or(f64::INFINITY, |&Reverse((bits, _, _))| f64::from_bits(bits));
+            while let Some(&(bound, object)) = c.found.get(next) {
+                // (Bounds are never NaN.)
+                if bound >= t_max.min(cell) {
+                    break;
+                }
+                visit(object, &mut t_max);
+                next += 1;
+            }
+            // Negated, so that a NaN `t_max` stops too.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            if !(cell < t_max) {
+                return;
+            }
+            self.open_nearest(tree, beam);
+        }
+    }
+
+    /// Opens the nearest waiting cell. A call of its own (once per cell a
+    /// pixel's rays need, not per ray), so the rays' loop over the found
+    /// objects keeps its registers.
+    #[inline(never)]
+    fn open_nearest(&mut self, tree: &impl BeamTree, beam: &Beam) {
+        if let Some(Reverse((_, index, count))) = self.cells.waiting.pop() {
+            tree.beam_open(beam, (index, count), &mut self.cells);
+        }
     }
 }
 

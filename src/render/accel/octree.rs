@@ -37,11 +37,9 @@
 //! shrinks), and any-hit (shadow) queries must not attenuate twice.
 
 use super::Real;
-use super::beam::Beam;
+use super::beam::{Beam, BeamCells, BeamTree};
 use super::bvh::{Aabb, BoxRay};
 use super::simd::Lanes;
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
 use std::mem::MaybeUninit;
 
 /// Levels below the root at most.
@@ -260,21 +258,6 @@ impl Mailbox {
     }
 }
 
-/// Per-thread state of a beam query ([`Octree::beam_begin`]): the cells
-/// and objects the beam may meet that no ray of it has needed yet, and the
-/// objects it has found so far, both by distance bound (a bound is `>= 0`,
-/// so its bits order as the value).
-#[derive(Clone, Debug, Default)]
-pub struct BeamQuery {
-    /// `(bound bits, index, count)`: a cell as a child in [`SplitNode`].
-    waiting: BinaryHeap<Reverse<(u64, u32, u32)>>,
-    /// `(bound, object)`, bounds non-decreasing.
-    found: Vec<(f64, u32)>,
-    /// Which objects the query has met (its own: the rays it serves
-    /// shade in between, and their queries stamp the tree's mailbox).
-    mailbox: Mailbox,
-}
-
 fn overlaps(a: &Aabb<f64>, b: &Aabb<f64>, margin: f64) -> bool {
     (0..3).all(|k| a.min[k] <= b.max[k] + margin && b.min[k] <= a.max[k] + margin)
 }
@@ -327,7 +310,7 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
 
     /// The children whose content box the beam may meet, into `waiting`
     /// with their distance bounds, four lanes at a time.
-    fn beam_children(&self, beam: &Beam, waiting: &mut BinaryHeap<Reverse<(u64, u32, u32)>>) {
+    fn beam_children(&self, beam: &Beam, cells: &mut BeamCells) {
         type L = super::simd::F64x2x2;
         for h in 0..H {
             let used = (self.used as usize).saturating_sub(4 * h).min(4);
@@ -342,7 +325,7 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
                 let j = meet.trailing_zeros() as usize;
                 meet &= meet - 1;
                 let l = (4 * h + j) % N;
-                waiting.push(Reverse((bounds[j].to_bits(), self.index[l], self.count[l])));
+                cells.wait(bounds[j], (self.index[l], self.count[l]));
             }
         }
     }
@@ -587,107 +570,6 @@ impl Octree {
         self.len() == 0
     }
 
-    /// The largest magnitude of a coordinate of the tree's cube, so of any
-    /// box in it.
-    pub fn reach(&self) -> f64 {
-        self.cube.min.iter().chain(&self.cube.max).fold(0.0, |m, x| m.max(x.abs()))
-    }
-
-    /// Starts a query of the objects `beam` may meet (see [`super::beam`]),
-    /// for [`Octree::beam_closest`]; costs nothing until a ray asks.
-    pub fn beam_begin(&self, beam: &Beam, query: &mut BeamQuery) {
-        query.waiting.clear();
-        query.found.clear();
-        if self.objects == 0 || !beam.may_meet(&self.cube) {
-            return;
-        }
-        query.mailbox.begin(self.objects);
-        let (index, count) = self.root;
-        query.waiting.push(Reverse((beam.distance_bound(&self.cube).to_bits(), index, count)));
-    }
-
-    /// For a ray from the beam's apex with a unit direction inside the
-    /// beam: `visit(object, &mut t_max)`, which may shrink `t_max`, for
-    /// every object the beam may meet whose distance bound is below `t_max`,
-    /// once each, nearest bound first; so every object the ray meets in
-    /// `(0, t_max)` is visited. The walk goes only as far as the rays so far
-    /// have needed: what it finds stays in the query for the next ray.
-    ///
-    /// Cells wait by bound; a cell's objects go straight into the found
-    /// list at their place by bound, which is never before the ones this
-    /// ray has visited: those all have bounds below the cell's.
-    pub fn beam_closest(
-        &self,
-        beam: &Beam,
-        query: &mut BeamQuery,
-        mut t_max: f64,
-        mut visit: impl FnMut(u32, &mut f64),
-    ) {
-        let mut next = 0;
-        loop {
-            let cell =
-                query.waiting.peek().map_or(f64::INFINITY, |&Reverse((bits, _, _))| f64::from_bits(bits));
-            while let Some(&(bound, object)) = query.found.get(next) {
-                // (Bounds are never NaN.)
-                if bound >= t_max.min(cell) {
-                    break;
-                }
-                visit(object, &mut t_max);
-                next += 1;
-            }
-            // Negated, so that a NaN `t_max` stops too.
-            #[allow(clippy::neg_cmp_op_on_partial_ord)]
-            if !(cell < t_max) {
-                return;
-            }
-            self.beam_open_nearest(beam, query);
-        }
-    }
-
-    /// Opens the nearest waiting cell: its children wait, or its objects
-    /// join the found list. A call of its own (once per cell a pixel's
-    /// rays need, not per ray), so the rays' loop over the found objects
-    /// keeps its registers.
-    #[inline(never)]
-    fn beam_open_nearest(&self, beam: &Beam, query: &mut BeamQuery) {
-        let BeamQuery { waiting, found, mailbox } = query;
-        let Some(Reverse((_, index, count))) = waiting.pop() else { return };
-        match count {
-            QUAD => self.quads[index as usize].beam_children(beam, waiting),
-            OCT => self.octs[index as usize].beam_children(beam, waiting),
-            _ => {
-                type L = super::simd::F64x2x2;
-                let chunks = &self.items[index as usize..(index + count.div_ceil(4)) as usize];
-                for chunk in chunks {
-                    let mut new = 0;
-                    for (j, &i) in chunk.objects.iter().enumerate() {
-                        let stamp = &mut mailbox.stamps[i as usize];
-                        if *stamp != mailbox.current {
-                            *stamp = mailbox.current;
-                            new |= 1 << j;
-                        }
-                    }
-                    if new == 0 {
-                        continue;
-                    }
-                    // SAFETY: the beam asks for rows below 6 only.
-                    let row = |r: usize| L::load_f32(unsafe { chunk.planes.get_unchecked(r) });
-                    let mut meet = beam.may_meet_lanes(row) & new;
-                    if meet == 0 {
-                        continue;
-                    }
-                    let bounds = beam.distance_bounds(row);
-                    while meet != 0 {
-                        let j = meet.trailing_zeros() as usize % 4;
-                        meet &= meet - 1;
-                        let at = found.partition_point(|&(f, _)| f <= bounds[j]);
-                        found.insert(at, (bounds[j], chunk.objects[j]));
-                    }
-                }
-            }
-        }
-    }
-
     /// Visits, once each, the objects of the leaves the ray crosses in
     /// `(t_min, t_max)`, nearer leaves first; `visit(object, &mut t_max)`
     /// may shrink `t_max` and returns `true` to stop. `mailbox` is the
@@ -807,6 +689,56 @@ impl Octree {
             match unsafe { super::next_waiting(&stack, &mut sp, t_max) } {
                 Some(next) => (index, count) = next,
                 None => return,
+            }
+        }
+    }
+}
+
+impl BeamTree for Octree {
+    fn stamped_objects(&self) -> usize {
+        self.objects
+    }
+
+    /// The largest magnitude of a coordinate of the tree's cube.
+    fn reach(&self) -> f64 {
+        self.cube.min.iter().chain(&self.cube.max).fold(0.0, |m, x| m.max(x.abs()))
+    }
+
+    fn beam_root(&self, beam: &Beam) -> Option<(f64, (u32, u32))> {
+        (self.objects > 0 && beam.may_meet(&self.cube)).then(|| (beam.distance_bound(&self.cube), self.root))
+    }
+
+    /// A split cell's children, four at a time; a leaf's objects, a chunk
+    /// at a time, each the first time the query meets it (the tree lists
+    /// an object in every leaf it overlaps).
+    fn beam_open(&self, beam: &Beam, (index, count): (u32, u32), cells: &mut BeamCells) {
+        match count {
+            QUAD => self.quads[index as usize].beam_children(beam, cells),
+            OCT => self.octs[index as usize].beam_children(beam, cells),
+            _ => {
+                type L = super::simd::F64x2x2;
+                let chunks = &self.items[index as usize..(index + count.div_ceil(4)) as usize];
+                for chunk in chunks {
+                    let mut new = 0;
+                    for (j, &i) in chunk.objects.iter().enumerate() {
+                        new |= (cells.first_meeting(i) as u32) << j;
+                    }
+                    if new == 0 {
+                        continue;
+                    }
+                    // SAFETY: the beam asks for rows below 6 only.
+                    let row = |r: usize| L::load_f32(unsafe { chunk.planes.get_unchecked(r) });
+                    let mut meet = beam.may_meet_lanes(row) & new;
+                    if meet == 0 {
+                        continue;
+                    }
+                    let bounds = beam.distance_bounds(row);
+                    while meet != 0 {
+                        let j = meet.trailing_zeros() as usize % 4;
+                        meet &= meet - 1;
+                        cells.found(bounds[j], chunk.objects[j]);
+                    }
+                }
             }
         }
     }

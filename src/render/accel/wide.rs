@@ -24,6 +24,7 @@
 //! walked by SSE on any CPU and by AVX where the CPU has it, with the same
 //! decisions; the element type `R` (`f32` by default) is the binary tree's.
 
+use super::beam::{Beam, BeamCells, BeamTree};
 use super::bvh::{Aabb, BoxRay, Bvh, STACK_SIZE};
 use super::simd::{Lanes, NotGreater};
 use super::{Real, branch_picked, only_lane, prefetch_line};
@@ -249,6 +250,55 @@ pub type Bvh8 = WideBvh<8>;
 /// The scene level: four children per node in `f64`, traversed with
 /// [`super::simd::F64x4`] (AVX) or [`super::simd::F64x2x2`].
 pub type SceneBvh = WideBvh<4, f64>;
+
+/// The scene level's beam queries (see [`super::beam`]): cells are interior
+/// nodes; a leaf lane's objects are found with the lane's box.
+impl BeamTree for SceneBvh {
+    /// None: a leaf holds its objects alone.
+    fn stamped_objects(&self) -> usize {
+        0
+    }
+
+    /// Over the root's children's boxes (which hold everything).
+    fn reach(&self) -> f64 {
+        let Some(root) = self.nodes.first() else { return 0.0 };
+        (0..4)
+            .filter(|&k| root.count[k] != 0)
+            .flat_map(|k| root.bounds.iter().flat_map(move |side| side.iter().map(move |axis| axis[k].abs())))
+            .fold(0.0, f64::max)
+    }
+
+    fn beam_root(&self, _: &Beam) -> Option<(f64, (u32, u32))> {
+        (!self.nodes.is_empty()).then_some((0.0, (0, INTERIOR)))
+    }
+
+    fn beam_open(&self, beam: &Beam, (index, _): (u32, u32), cells: &mut BeamCells) {
+        type L = super::simd::F64x2x2;
+        let node = &self.nodes[index as usize];
+        // SAFETY: `bounds` is six rows of four `f64` (`3 side + axis`), and
+        // the beam asks for rows below 6 only.
+        let rows = unsafe { &*(&node.bounds as *const [[[f64; 4]; 3]; 2]).cast::<[[f64; 4]; 6]>() };
+        let row = |r: usize| L::load(unsafe { rows.get_unchecked(r) });
+        let used = (0..4).fold(0, |m, k| m | ((node.count[k] != 0) as u32) << k);
+        let mut meet = beam.may_meet_lanes(row) & used;
+        if meet == 0 {
+            return;
+        }
+        let bounds = beam.distance_bounds(row);
+        while meet != 0 {
+            let k = meet.trailing_zeros() as usize % 4;
+            meet &= meet - 1;
+            let (first, count) = (node.index[k], node.count[k]);
+            if count == INTERIOR {
+                cells.wait(bounds[k], (first, count));
+            } else {
+                for object in first..first + count {
+                    cells.found(bounds[k], object);
+                }
+            }
+        }
+    }
+}
 
 /// A child during the collapse: a node of the binary tree.
 struct Child<R> {

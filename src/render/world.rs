@@ -749,20 +749,18 @@ impl World {
     /// scene structure has no beam queries (then those rays go through
     /// [`World::intersect`]).
     pub fn begin_beam(&self, apex: DVec3, corners: [DVec3; 4], scratch: &mut Scratch) -> Option<Beam> {
-        fn begin(
-            tree: &impl BeamTree,
-            apex: DVec3,
-            corners: [DVec3; 4],
-            query: &mut BeamQuery,
-        ) -> Option<Beam> {
-            let beam = Beam::new(apex, corners, tree.reach())?;
-            query.begin(tree, &beam);
+        fn begin(tree: &impl BeamTree, beam: Option<Beam>, isa: Isa, query: &mut BeamQuery) -> Option<Beam> {
+            let beam = beam?;
+            query.begin(tree, &beam, isa);
             Some(beam)
         }
         let query = scratch.beam_query.as_mut()?;
+        let beam = |reach: f64| Beam::new(apex, corners, reach);
         match &self.accel {
-            SceneAccel::Octree(tree) => begin(tree, apex, corners, query),
-            SceneAccel::Bvh if !self.bvh.is_empty() => begin(&self.bvh, apex, corners, query),
+            SceneAccel::Octree(tree) => begin(tree, beam(tree.reach()), self.isa, query),
+            SceneAccel::Bvh if !self.bvh.is_empty() => {
+                begin(&self.bvh, beam(self.bvh.reach()), self.isa, query)
+            }
             _ => None,
         }
     }

@@ -17,6 +17,7 @@
 
 use super::Aabb;
 use super::simd::{F64x2x2, Lanes};
+use crate::render::geometry::polyhedron::Isa;
 use glam::DVec3;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -73,20 +74,20 @@ impl Beam {
     /// Whether the box may hold a point of the beam (false only when the
     /// whole box lies outside one of the four planes).
     pub fn may_meet(&self, b: &Aabb<f64>) -> bool {
-        self.may_meet_lanes(|r| F64x2x2::splat(if r < 3 { b.min[r] } else { b.max[r - 3] })) & 1 == 1
+        self.may_meet_lanes::<F64x2x2>(&splat_rows(b)) & 1 == 1
     }
 
-    /// [`Beam::may_meet`] on four boxes side by side, `row(3 side + axis)`
-    /// (minima, then maxima; a box per lane; `row` is only called with
-    /// indices below 6): bit `j` set where box `j` may meet the beam. Rows
-    /// are read where they are (a copy of the six took a spill of each).
+    /// [`Beam::may_meet`] on four boxes side by side: bit `j` set where box
+    /// `j` may meet the beam.
     #[inline(always)]
-    pub fn may_meet_lanes<L: Lanes<4, f64> + Add<Output = L>>(&self, row: impl Fn(usize) -> L) -> u32 {
+    pub fn may_meet_lanes<L: Lanes<4, f64> + Add<Output = L>>(&self, boxes: &impl BoxRows) -> u32 {
         let mut keep = 0b1111;
         for k in 0..4 {
             let [x, y, z] = self.rows[k];
             let n = self.normals[k];
-            let far = row(x) * L::splat(n[0]) + row(y) * L::splat(n[1]) + row(z) * L::splat(n[2]);
+            let far = boxes.row::<L>(x) * L::splat(n[0])
+                + boxes.row::<L>(y) * L::splat(n[1])
+                + boxes.row::<L>(z) * L::splat(n[2]);
             keep &= L::splat(self.thresholds[k]).le_mask(far);
         }
         keep
@@ -96,24 +97,59 @@ impl Beam {
     /// (0 with the apex inside): no ray from the apex with a unit direction
     /// meets the box before this parameter.
     pub fn distance_bound(&self, b: &Aabb<f64>) -> f64 {
-        self.distance_bounds(|r| F64x2x2::splat(if r < 3 { b.min[r] } else { b.max[r - 3] }))[0]
+        self.distance_bounds::<F64x2x2>(&splat_rows(b))[0]
     }
 
-    /// [`Beam::distance_bound`] of four boxes side by side (as in
-    /// [`Beam::may_meet_lanes`]).
+    /// The boxes' distances from the apex along `axis` (0 where the apex
+    /// lies between their planes).
     #[inline(always)]
-    pub fn distance_bounds<L: Lanes<4, f64> + Add<Output = L>>(&self, row: impl Fn(usize) -> L) -> [f64; 4] {
-        let zero = L::splat(0.0);
-        let gap = |a: usize| {
-            let apex = L::splat(self.apex[a]);
-            (row(a) - apex).max(apex - row(3 + a)).max(zero)
-        };
-        let (x, y, z) = (gap(0), gap(1), gap(2));
-        (x * x + y * y + z * z).to_array().map(|d2| {
-            let d = d2.sqrt();
-            if d > 0.0 { d * (1.0 - SLACK) } else { 0.0 }
-        })
+    fn gap<L: Lanes<4, f64>>(&self, boxes: &impl BoxRows, axis: usize) -> L {
+        let apex = L::splat(self.apex[axis]);
+        (boxes.row::<L>(axis) - apex).max(apex - boxes.row::<L>(3 + axis)).max(L::splat(0.0))
     }
+
+    /// [`Beam::distance_bound`] of four boxes side by side.
+    #[inline(always)]
+    pub fn distance_bounds<L: Lanes<4, f64> + Add<Output = L>>(&self, boxes: &impl BoxRows) -> [f64; 4] {
+        // Written out, not as closures: in the AVX2 build they stayed calls.
+        let (x, y, z) = (self.gap::<L>(boxes, 0), self.gap::<L>(boxes, 1), self.gap::<L>(boxes, 2));
+        let mut bounds = (x * x + y * y + z * z).to_array();
+        for b in &mut bounds {
+            let d = b.sqrt();
+            *b = if d > 0.0 { d * (1.0 - SLACK) } else { 0.0 };
+        }
+        bounds
+    }
+}
+
+/// Four boxes side by side, as the scene structures store them: six rows
+/// `3 side + axis` (minima, then maxima) of four lanes, a box per lane.
+pub trait BoxRows {
+    /// Row `r` (`r < 6`) in lanes `L`.
+    fn row<L: Lanes<4, f64>>(&self, r: usize) -> L;
+}
+
+impl BoxRows for [[f64; 4]; 6] {
+    #[inline(always)]
+    fn row<L: Lanes<4, f64>>(&self, r: usize) -> L {
+        debug_assert!(r < 6);
+        // SAFETY: the beam asks for rows below 6 only (`Beam::rows`).
+        L::load(unsafe { self.get_unchecked(r) })
+    }
+}
+
+impl BoxRows for [[f32; 4]; 6] {
+    #[inline(always)]
+    fn row<L: Lanes<4, f64>>(&self, r: usize) -> L {
+        debug_assert!(r < 6);
+        // SAFETY: as for `f64` rows.
+        L::load_f32(unsafe { self.get_unchecked(r) })
+    }
+}
+
+/// One box in every lane.
+fn splat_rows(b: &Aabb<f64>) -> [[f64; 4]; 6] {
+    std::array::from_fn(|r| [if r < 3 { b.min[r] } else { b.max[r - 3] }; 4])
 }
 
 /// A scene structure a beam query can walk: cells `(index, count)`, as
@@ -127,8 +163,14 @@ pub trait BeamTree {
     /// The root cell and its distance bound, unless the beam misses it.
     fn beam_root(&self, beam: &Beam) -> Option<(f64, (u32, u32))>;
     /// Opens `cell`: its child cells the beam may meet into
-    /// [`BeamCells::wait`], its objects into [`BeamCells::found`].
-    fn beam_open(&self, beam: &Beam, cell: (u32, u32), cells: &mut BeamCells);
+    /// [`BeamCells::wait`], its objects into [`BeamCells::found`]; box
+    /// tests in lanes `L` (the caller's choice of instruction set).
+    fn beam_open<L: Lanes<4, f64> + Add<Output = L>>(
+        &self,
+        beam: &Beam,
+        cell: (u32, u32),
+        cells: &mut BeamCells,
+    );
 }
 
 /// What a [`BeamTree`] fills when it opens a cell.
@@ -174,15 +216,25 @@ impl BeamCells {
 
 /// Per-thread state of a beam query: the cells of the structure the beam
 /// may meet that no ray of it has needed yet, and the objects found so far.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct BeamQuery {
     cells: BeamCells,
+    /// The build cells are opened in.
+    isa: Isa,
+}
+
+impl Default for BeamQuery {
+    fn default() -> BeamQuery {
+        BeamQuery { cells: BeamCells::default(), isa: Isa::Baseline }
+    }
 }
 
 impl BeamQuery {
-    /// Starts the query of `beam` over `tree`; costs nothing until a ray
-    /// asks ([`BeamQuery::closest`]).
-    pub fn begin(&mut self, tree: &impl BeamTree, beam: &Beam) {
+    /// Starts the query of `beam` over `tree`, its cells opened in the
+    /// build `isa` (one the CPU runs); costs nothing until a ray asks
+    /// ([`BeamQuery::closest`]).
+    pub fn begin(&mut self, tree: &impl BeamTree, beam: &Beam, isa: Isa) {
+        self.isa = isa;
         let c = &mut self.cells;
         c.waiting.clear();
         c.found.clear();
@@ -240,10 +292,21 @@ impl BeamQuery {
     /// objects keeps its registers.
     #[inline(never)]
     fn open_nearest(&mut self, tree: &impl BeamTree, beam: &Beam) {
-        if let Some(Reverse((_, index, count))) = self.cells.waiting.pop() {
-            tree.beam_open(beam, (index, count), &mut self.cells);
+        let Some(Reverse((_, index, count))) = self.cells.waiting.pop() else { return };
+        match self.isa {
+            Isa::Baseline => tree.beam_open::<F64x2x2>(beam, (index, count), &mut self.cells),
+            // SAFETY: `Isa::Avx2` is only chosen where the CPU has AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { open_avx2(tree, beam, (index, count), &mut self.cells) },
         }
     }
+}
+
+/// [`BeamTree::beam_open`] compiled with AVX2, in one AVX register of lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn open_avx2(tree: &impl BeamTree, beam: &Beam, cell: (u32, u32), cells: &mut BeamCells) {
+    tree.beam_open::<super::simd::F64x4>(beam, cell, cells);
 }
 
 #[cfg(test)]

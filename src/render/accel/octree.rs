@@ -41,6 +41,7 @@ use super::beam::{Beam, BeamCells, BeamTree};
 use super::bvh::{Aabb, BoxRay};
 use super::simd::Lanes;
 use std::mem::MaybeUninit;
+use std::ops::Add;
 
 /// Levels below the root at most.
 pub const MAX_DEPTH: u32 = 8;
@@ -310,17 +311,15 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
 
     /// The children whose content box the beam may meet, into `waiting`
     /// with their distance bounds, four lanes at a time.
-    fn beam_children(&self, beam: &Beam, cells: &mut BeamCells) {
-        type L = super::simd::F64x2x2;
+    #[inline(always)]
+    fn beam_children<L: Lanes<4, f64> + Add<Output = L>>(&self, beam: &Beam, cells: &mut BeamCells) {
         for h in 0..H {
             let used = (self.used as usize).saturating_sub(4 * h).min(4);
-            // SAFETY: the beam asks for rows below 6 only.
-            let row = |r: usize| L::load(unsafe { self.bounds[h].get_unchecked(r) });
-            let mut meet = beam.may_meet_lanes(row) & ((1 << used) - 1);
+            let mut meet = beam.may_meet_lanes::<L>(&self.bounds[h]) & ((1 << used) - 1);
             if meet == 0 {
                 continue;
             }
-            let bounds = beam.distance_bounds(row);
+            let bounds = beam.distance_bounds::<L>(&self.bounds[h]);
             while meet != 0 {
                 let j = meet.trailing_zeros() as usize;
                 meet &= meet - 1;
@@ -711,12 +710,17 @@ impl BeamTree for Octree {
     /// A split cell's children, four at a time; a leaf's objects, a chunk
     /// at a time, each the first time the query meets it (the tree lists
     /// an object in every leaf it overlaps).
-    fn beam_open(&self, beam: &Beam, (index, count): (u32, u32), cells: &mut BeamCells) {
+    #[inline(always)]
+    fn beam_open<L: Lanes<4, f64> + Add<Output = L>>(
+        &self,
+        beam: &Beam,
+        (index, count): (u32, u32),
+        cells: &mut BeamCells,
+    ) {
         match count {
-            QUAD => self.quads[index as usize].beam_children(beam, cells),
-            OCT => self.octs[index as usize].beam_children(beam, cells),
+            QUAD => self.quads[index as usize].beam_children::<L>(beam, cells),
+            OCT => self.octs[index as usize].beam_children::<L>(beam, cells),
             _ => {
-                type L = super::simd::F64x2x2;
                 let chunks = &self.items[index as usize..(index + count.div_ceil(4)) as usize];
                 for chunk in chunks {
                     let mut new = 0;
@@ -726,13 +730,11 @@ impl BeamTree for Octree {
                     if new == 0 {
                         continue;
                     }
-                    // SAFETY: the beam asks for rows below 6 only.
-                    let row = |r: usize| L::load_f32(unsafe { chunk.planes.get_unchecked(r) });
-                    let mut meet = beam.may_meet_lanes(row) & new;
+                    let mut meet = beam.may_meet_lanes::<L>(&chunk.planes) & new;
                     if meet == 0 {
                         continue;
                     }
-                    let bounds = beam.distance_bounds(row);
+                    let bounds = beam.distance_bounds::<L>(&chunk.planes);
                     while meet != 0 {
                         let j = meet.trailing_zeros() as usize % 4;
                         meet &= meet - 1;

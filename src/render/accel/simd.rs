@@ -650,6 +650,14 @@ mod avx64 {
         }
     }
 
+    impl std::ops::Add for F64x4 {
+        type Output = F64x4;
+        #[inline(always)]
+        fn add(self, o: F64x4) -> F64x4 {
+            unsafe { F64x4(_mm256_add_pd(self.0, o.0)) }
+        }
+    }
+
     impl Lanes<4, f64> for F64x4 {
         #[inline(always)]
         fn load_f32(a: &[f32; 4]) -> F64x4 {

@@ -272,19 +272,23 @@ impl BeamTree for SceneBvh {
         (!self.nodes.is_empty()).then_some((0.0, (0, INTERIOR)))
     }
 
-    fn beam_open(&self, beam: &Beam, (index, _): (u32, u32), cells: &mut BeamCells) {
-        type L = super::simd::F64x2x2;
+    #[inline(always)]
+    fn beam_open<L: Lanes<4, f64> + std::ops::Add<Output = L>>(
+        &self,
+        beam: &Beam,
+        (index, _): (u32, u32),
+        cells: &mut BeamCells,
+    ) {
         let node = &self.nodes[index as usize];
-        // SAFETY: `bounds` is six rows of four `f64` (`3 side + axis`), and
-        // the beam asks for rows below 6 only.
+        // SAFETY: `bounds` is six rows of four `f64` (`3 side + axis`).
         let rows = unsafe { &*(&node.bounds as *const [[[f64; 4]; 3]; 2]).cast::<[[f64; 4]; 6]>() };
-        let row = |r: usize| L::load(unsafe { rows.get_unchecked(r) });
+
         let used = (0..4).fold(0, |m, k| m | ((node.count[k] != 0) as u32) << k);
-        let mut meet = beam.may_meet_lanes(row) & used;
+        let mut meet = beam.may_meet_lanes::<L>(rows) & used;
         if meet == 0 {
             return;
         }
-        let bounds = beam.distance_bounds(row);
+        let bounds = beam.distance_bounds::<L>(rows);
         while meet != 0 {
             let k = meet.trailing_zeros() as usize % 4;
             meet &= meet - 1;

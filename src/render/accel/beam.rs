@@ -19,8 +19,6 @@ use super::Aabb;
 use super::simd::{F64x2x2, Lanes};
 use crate::render::geometry::polyhedron::Isa;
 use glam::DVec3;
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
 use std::ops::Add;
 
 /// Relative slack of the side test and of the distance bound: rounding
@@ -176,9 +174,10 @@ pub trait BeamTree {
 /// What a [`BeamTree`] fills when it opens a cell.
 #[derive(Clone, Debug, Default)]
 pub struct BeamCells {
-    /// `(bound bits, index, count)`: the cells not opened yet (a bound is
-    /// `>= 0`, so its bits order as the value).
-    waiting: BinaryHeap<Reverse<(u64, u32, u32)>>,
+    /// `(bound, index, count)`: the cells not opened yet, nearest last (a
+    /// sorted vector: a pixel's beam keeps a dozen or so waiting, where a
+    /// binary heap's sifting cost more than moving them).
+    waiting: Vec<(f64, u32, u32)>,
     /// `(bound, object)`, bounds non-decreasing.
     found: Vec<(f64, u32)>,
     /// Per object, the query it was last found by (for structures that
@@ -191,7 +190,8 @@ impl BeamCells {
     /// A cell the beam may meet, not before `bound`.
     #[inline(always)]
     pub fn wait(&mut self, bound: f64, cell: (u32, u32)) {
-        self.waiting.push(Reverse((bound.to_bits(), cell.0, cell.1)));
+        let at = self.waiting.partition_point(|&(b, _, _)| b > bound);
+        self.waiting.insert(at, (bound, cell.0, cell.1));
     }
 
     /// An object the beam may meet, not before `bound`: at its place by
@@ -269,7 +269,7 @@ impl BeamQuery {
         let mut next = 0;
         loop {
             let c = &mut self.cells;
-            let cell = c.waiting.peek().map_or(f64::INFINITY, |&Reverse((bits, _, _))| f64::from_bits(bits));
+            let cell = c.waiting.last().map_or(f64::INFINITY, |&(bound, _, _)| bound);
             while let Some(&(bound, object)) = c.found.get(next) {
                 // (Bounds are never NaN.)
                 if bound >= t_max.min(cell) {
@@ -292,7 +292,7 @@ impl BeamQuery {
     /// objects keeps its registers.
     #[inline(never)]
     fn open_nearest(&mut self, tree: &impl BeamTree, beam: &Beam) {
-        let Some(Reverse((_, index, count))) = self.cells.waiting.pop() else { return };
+        let Some((_, index, count)) = self.cells.waiting.pop() else { return };
         match self.isa {
             Isa::Baseline => tree.beam_open::<F64x2x2>(beam, (index, count), &mut self.cells),
             // SAFETY: `Isa::Avx2` is only chosen where the CPU has AVX2.

@@ -442,35 +442,76 @@ fn run_scene(config: &Config, spec: SceneSpec) -> Result<SceneResult, String> {
     std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let scene_path = scene_file(config, &spec)?;
     eprintln!("{}: {}", spec.name, scene_path.display());
-    let ours = run_ours(config, &spec, &scene_path, &dir)?;
-    let (povray, povray_single) = match &config.povray {
-        None => (None, None),
-        Some(exe) => {
-            let text = std::fs::read_to_string(&scene_path)
-                .map_err(|e| format!("cannot read {}: {e}", scene_path.display()))?;
-            let scene = scenetool::syntax::parse_str(&text)
-                .scene
-                .ok_or_else(|| format!("{} does not parse", scene_path.display()))?;
-            let scene_dir = scene_path.parent().unwrap_or(Path::new("."));
-            match &spec.povray {
-                Some(sweep) => {
-                    (Some(run_povray_sweep(config, &spec, sweep, &scene, exe, scene_dir, &dir)?), None)
-                }
-                None => {
-                    let job = PovJob { scene: &scene, exe, scene_dir, dir: &dir };
-                    let runs = (0..config.repeats)
-                        .map(|_| {
-                            run_povray(config, &job, spec.knob, Budget { n: 1, threshold: 0.0 }, 1, "single")
-                        })
-                        .collect::<Result<Vec<_>, _>>()?;
-                    let wall = median(runs.iter().map(|r| r.1).collect());
-                    let trace = median(runs.iter().map(|r| r.2).collect());
-                    (None, Some((wall, trace)))
-                }
-            }
-        }
+    // Ours: its reference, then its sweep's renders.
+    let sweep = &spec.ours;
+    let (reference, reference_wall, _) = render_ours(
+        config,
+        &scene_path,
+        &dir.join("ours-reference.exr"),
+        spec.knob,
+        sweep.reference_budget(),
+        sweep.reference_scale,
+        spec.ours_args,
+    )?;
+    let mut render_ours_at = |budget: Budget, k: usize| {
+        render_ours(
+            config,
+            &scene_path,
+            &dir.join(format!("ours-{k}.exr")),
+            spec.knob,
+            budget,
+            1,
+            spec.ours_args,
+        )
     };
-    Ok(SceneResult { spec, ours, povray, povray_single })
+    let mut ours_series =
+        Series { budgets: &sweep.budgets, reference: &reference, render: &mut render_ours_at };
+    let Some(exe) = &config.povray else {
+        let points = measure_side_by_side(config, spec.knob, &mut [&mut ours_series])?.remove(0);
+        let ours = Curve { renderer: Renderer::Ours, points, reference_wall };
+        return Ok(SceneResult { spec, ours, povray: None, povray_single: None });
+    };
+    let text = std::fs::read_to_string(&scene_path)
+        .map_err(|e| format!("cannot read {}: {e}", scene_path.display()))?;
+    let scene = scenetool::syntax::parse_str(&text)
+        .scene
+        .ok_or_else(|| format!("{} does not parse", scene_path.display()))?;
+    let scene_dir = scene_path.parent().unwrap_or(Path::new("."));
+    let job = PovJob { scene: &scene, exe, scene_dir, dir: &dir };
+    let Some(pov_sweep) = &spec.povray else {
+        // POV-Ray cannot sample the effect: its single render, alternating
+        // with ours all the same.
+        let single = [Budget { n: 1, threshold: 0.0 }];
+        let mut render_single =
+            |budget: Budget, _: usize| run_povray(config, &job, spec.knob, budget, 1, "single");
+        let mut single_series =
+            Series { budgets: &single, reference: &reference, render: &mut render_single };
+        let mut measured =
+            measure_side_by_side(config, spec.knob, &mut [&mut ours_series, &mut single_series])?;
+        let single = measured.pop().and_then(|points| points.first().map(|p| (p.wall, p.trace)));
+        let ours = Curve { renderer: Renderer::Ours, points: measured.remove(0), reference_wall };
+        return Ok(SceneResult { spec, ours, povray: None, povray_single: single });
+    };
+    let (pov_reference, pov_reference_wall, _) = run_povray(
+        config,
+        &job,
+        spec.knob,
+        pov_sweep.reference_budget(),
+        pov_sweep.reference_scale,
+        "povray-reference",
+    )?;
+    let mut render_pov_at =
+        |budget: Budget, k: usize| run_povray(config, &job, spec.knob, budget, 1, &format!("povray-{k}"));
+    let mut pov_series =
+        Series { budgets: &pov_sweep.budgets, reference: &pov_reference, render: &mut render_pov_at };
+    let mut measured = measure_side_by_side(config, spec.knob, &mut [&mut ours_series, &mut pov_series])?;
+    let povray = Curve {
+        renderer: Renderer::PovRay,
+        points: measured.pop().unwrap_or_default(),
+        reference_wall: pov_reference_wall,
+    };
+    let ours = Curve { renderer: Renderer::Ours, points: measured.remove(0), reference_wall };
+    Ok(SceneResult { spec, ours, povray: Some(povray), povray_single: None })
 }
 
 /// The scene file: committed ones as they are, generated ones written into
@@ -617,25 +658,6 @@ fn ours_trace_seconds(stats: &str) -> Option<f64> {
     Some(field.strip_suffix(" ms")?.parse::<f64>().ok()? / 1e3)
 }
 
-fn run_ours(config: &Config, spec: &SceneSpec, scene: &Path, dir: &Path) -> Result<Curve, String> {
-    let sweep = &spec.ours;
-    let reference_path = dir.join("ours-reference.exr");
-    let (reference, reference_wall, _) = render_ours(
-        config,
-        scene,
-        &reference_path,
-        spec.knob,
-        sweep.reference_budget(),
-        sweep.reference_scale,
-        spec.ours_args,
-    )?;
-    let points = measure_budgets(config, spec.knob, &sweep.budgets, &reference, |budget, k| {
-        let out = dir.join(format!("ours-{k}.exr"));
-        render_ours(config, scene, &out, spec.knob, budget, 1, spec.ours_args)
-    })?;
-    Ok(Curve { renderer: Renderer::Ours, points, reference_wall })
-}
-
 /// A point whose first trace takes less than this is run
 /// [`SHORT_TRACE_REPEATS`] times `config.repeats`: traces of a few
 /// milliseconds on two threads moved by 20-40% between runs of one binary
@@ -644,39 +666,67 @@ fn run_ours(config: &Config, spec: &SceneSpec, scene: &Path, dir: &Path) -> Resu
 const SHORT_TRACE_SECONDS: f64 = 0.02;
 const SHORT_TRACE_REPEATS: usize = 3;
 
-/// Renders every budget `config.repeats` times (three times as often when
-/// its trace is short, [`SHORT_TRACE_SECONDS`]) with `render(budget,
-/// index)` (the image, wall and trace seconds): median times, and the
-/// error of the first image against `reference`.
-fn measure_budgets(
+/// One renderer's sweep: its budgets, its reference, and `render(budget,
+/// index)` (the image, wall and trace seconds).
+struct Series<'a> {
+    budgets: &'a [Budget],
+    reference: &'a RgbImage,
+    render: &'a mut dyn FnMut(Budget, usize) -> Result<(RgbImage, f64, f64), String>,
+}
+
+/// Renders every budget of every series `config.repeats` times (three
+/// times as often when its first trace is short, [`SHORT_TRACE_SECONDS`]):
+/// median times, and the error of the first image against the series'
+/// reference. The renders go in rounds, each series' budgets once per
+/// round, one series after the other: so both renderers' repeats spread
+/// over the same minutes, and a drift of the machine's speed (other virtual
+/// machines on the host) moves both curves alike, where one renderer's runs
+/// all before the other's could put a whole curve in a slow minute.
+fn measure_side_by_side(
     config: &Config,
     knob: Knob,
-    budgets: &[Budget],
-    reference: &RgbImage,
-    mut render: impl FnMut(Budget, usize) -> Result<(RgbImage, f64, f64), String>,
-) -> Result<Vec<Measured>, String> {
-    let mut points = Vec::new();
-    for (k, &budget) in budgets.iter().enumerate() {
-        let mut runs = vec![render(budget, k)?];
-        let repeats = if runs[0].2 < SHORT_TRACE_SECONDS {
-            config.repeats * SHORT_TRACE_REPEATS
-        } else {
-            config.repeats
-        };
-        while runs.len() < repeats {
-            runs.push(render(budget, k)?);
+    series: &mut [&mut Series],
+) -> Result<Vec<Vec<Measured>>, String> {
+    let mut runs: Vec<Vec<Vec<(RgbImage, f64, f64)>>> =
+        series.iter().map(|s| s.budgets.iter().map(|_| Vec::new()).collect()).collect();
+    let wanted = |first: &(RgbImage, f64, f64)| {
+        if first.2 < SHORT_TRACE_SECONDS { config.repeats * SHORT_TRACE_REPEATS } else { config.repeats }
+    };
+    loop {
+        let mut rendered = false;
+        for (s, runs) in series.iter_mut().zip(&mut runs) {
+            for (k, (&budget, runs)) in s.budgets.iter().zip(runs.iter_mut()).enumerate() {
+                if runs.first().is_none_or(|first| runs.len() < wanted(first)) {
+                    runs.push((s.render)(budget, k)?);
+                    rendered = true;
+                }
+            }
         }
-        let (rmse, p99) = errors(&runs[0].0, reference)?;
-        points.push(Measured {
-            budget,
-            samples: samples_per_pixel(knob, budget.n),
-            wall: median(runs.iter().map(|r| r.1).collect()),
-            trace: median(runs.iter().map(|r| r.2).collect()),
-            rmse,
-            p99,
-        });
+        if !rendered {
+            break;
+        }
     }
-    Ok(points)
+    series
+        .iter()
+        .zip(runs)
+        .map(|(s, runs)| {
+            s.budgets
+                .iter()
+                .zip(runs)
+                .map(|(&budget, runs)| {
+                    let (rmse, p99) = errors(&runs[0].0, s.reference)?;
+                    Ok(Measured {
+                        budget,
+                        samples: samples_per_pixel(knob, budget.n),
+                        wall: median(runs.iter().map(|r| r.1).collect()),
+                        trace: median(runs.iter().map(|r| r.2).collect()),
+                        rmse,
+                        p99,
+                    })
+                })
+                .collect()
+        })
+        .collect()
 }
 
 // ---------------------------------------------------------------- POV-Ray
@@ -750,30 +800,6 @@ fn povray_trace_seconds(stats: &str) -> Option<f64> {
     let line = stats.lines().find(|l| l.trim_start().starts_with("Trace Time:"))?;
     let inner = line.rsplit_once('(')?.1.strip_suffix(" seconds)")?;
     inner.trim().parse().ok()
-}
-
-fn run_povray_sweep(
-    config: &Config,
-    spec: &SceneSpec,
-    sweep: &Sweep,
-    scene: &Scene,
-    exe: &Path,
-    scene_dir: &Path,
-    dir: &Path,
-) -> Result<Curve, String> {
-    let job = PovJob { scene, exe, scene_dir, dir };
-    let (reference, reference_wall, _) = run_povray(
-        config,
-        &job,
-        spec.knob,
-        sweep.reference_budget(),
-        sweep.reference_scale,
-        "povray-reference",
-    )?;
-    let points = measure_budgets(config, spec.knob, &sweep.budgets, &reference, |budget, k| {
-        run_povray(config, &job, spec.knob, budget, 1, &format!("povray-{k}"))
-    })?;
-    Ok(Curve { renderer: Renderer::PovRay, points, reference_wall })
 }
 
 // ---------------------------------------------------------------- errors
@@ -990,7 +1016,7 @@ fn section_text(report: &Report, results: &[SceneResult]) -> String {
     let _ = writeln!(
         s,
         "Run on {}: {}, {} cores, both renderers on {} threads; load average {} at the start and {} at the end \
-         (`/proc/loadavg`: 1, 5, 15 minutes); {} x {} pixels; the median of {} runs per point ({} where the first trace took under {} ms, on both renderers); {:.1} minutes in all. \
+         (`/proc/loadavg`: 1, 5, 15 minutes); {} x {} pixels; the median of {} runs per point ({} where the first trace took under {} ms, on both renderers; the two renderers' runs alternate, a round of each one's budgets after the other's, so both spread over the same minutes); {:.1} minutes in all. \
          POV-Ray: {}.\n",
         report.date,
         report.cpu,

@@ -4,8 +4,9 @@
 //!
 //! A refined pixel traces many rays through the same few objects, and each
 //! ray's closest-hit walk descends the scene structure from its root again.
-//! A beam query ([`super::octree::BeamQuery`]) walks the structure once per
-//! pixel instead, nearest first and only as far as the pixel's rays need,
+//! A beam query ([`BeamQuery`]) walks the structure once per pixel instead
+//! (any [`BeamTree`]: the octree, the scene BVH), nearest first and only as
+//! far as the pixel's rays need,
 //! and hands each ray the objects the beam may meet in order of their
 //! distance from the eye, so a ray stops at the first object that lies
 //! beyond its nearest hit.

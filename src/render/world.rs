@@ -633,19 +633,14 @@ impl World {
             Top::Csg(_) => true,
             Top::Leaf(l) => matches!(leaves[*l as usize].geom, Geom::Mesh(_) | Geom::Quadric { .. }),
         };
+        // The shapes the closest-hit walks test inline are the ones the
+        // shadow rays do.
         let buffer_objects = objects
             .iter()
-            .map(|top| match *top {
-                Top::Leaf(l) => match (&leaves[l as usize].geom, &leaves[l as usize].xf) {
-                    (&Geom::Sphere { c, r }, None) => {
-                        Blocker::Sphere { c, r, kt: leaves[l as usize].shadow_kt }
-                    }
-                    (&Geom::Plane { p, n }, None) => {
-                        Blocker::Plane { p, n, kt: leaves[l as usize].shadow_kt }
-                    }
-                    _ => Blocker::Top(*top, slab_of(&top_extent(top)).filter(|_| costly(top))),
-                },
-                Top::Csg(_) => Blocker::Top(*top, slab_of(&top_extent(top)).filter(|_| costly(top))),
+            .map(|top| match probe(top) {
+                Probe::Sphere { c, r, leaf } => Blocker::Sphere { c, r, kt: leaves[leaf as usize].shadow_kt },
+                Probe::Plane { p, n, leaf } => Blocker::Plane { p, n, kt: leaves[leaf as usize].shadow_kt },
+                Probe::Top(top) => Blocker::Top(top, slab_of(&top_extent(&top)).filter(|_| costly(&top))),
             })
             .collect();
         let mut own_objects = vec![None; leaves.len()];
@@ -749,18 +744,10 @@ impl World {
     /// scene structure has no beam queries (then those rays go through
     /// [`World::intersect`]).
     pub fn begin_beam(&self, apex: DVec3, corners: [DVec3; 4], scratch: &mut Scratch) -> Option<Beam> {
-        fn begin(tree: &impl BeamTree, beam: Option<Beam>, isa: Isa, query: &mut BeamQuery) -> Option<Beam> {
-            let beam = beam?;
-            query.begin(tree, &beam, isa);
-            Some(beam)
-        }
         let query = scratch.beam_query.as_mut()?;
-        let beam = |reach: f64| Beam::new(apex, corners, reach);
         match &self.accel {
-            SceneAccel::Octree(tree) => begin(tree, beam(tree.reach()), self.isa, query),
-            SceneAccel::Bvh if !self.bvh.is_empty() => {
-                begin(&self.bvh, beam(self.bvh.reach()), self.isa, query)
-            }
+            SceneAccel::Octree(tree) => query.begin(tree, apex, corners, self.isa),
+            SceneAccel::Bvh if !self.bvh.is_empty() => query.begin(&self.bvh, apex, corners, self.isa),
             _ => None,
         }
     }

@@ -231,10 +231,19 @@ impl Default for BeamQuery {
 }
 
 impl BeamQuery {
-    /// Starts the query of `beam` over `tree`, its cells opened in the
-    /// build `isa` (one the CPU runs); costs nothing until a ray asks
-    /// ([`BeamQuery::closest`]).
-    pub fn begin(&mut self, tree: &impl BeamTree, beam: &Beam, isa: Isa) {
+    /// Starts the query over `tree` of the beam from `apex` through the
+    /// quadrilateral `corners` ([`Beam::new`], for the tree's boxes), its
+    /// cells opened in the build `isa` (one the CPU runs); costs nothing
+    /// until a ray asks ([`BeamQuery::closest`]). The beam, unless there is
+    /// none.
+    pub fn begin(
+        &mut self,
+        tree: &impl BeamTree,
+        apex: DVec3,
+        corners: [DVec3; 4],
+        isa: Isa,
+    ) -> Option<Beam> {
+        let beam = Beam::new(apex, corners, tree.reach())?;
         self.isa = isa;
         let c = &mut self.cells;
         c.waiting.clear();
@@ -248,9 +257,10 @@ impl BeamQuery {
             c.stamps.fill(0);
             c.current = 1;
         }
-        if let Some((bound, root)) = tree.beam_root(beam) {
+        if let Some((bound, root)) = tree.beam_root(&beam) {
             c.wait(bound, root);
         }
+        Some(beam)
     }
 
     /// For a ray from the beam's apex with a unit direction inside the

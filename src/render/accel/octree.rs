@@ -309,7 +309,7 @@ impl<const N: usize, const H: usize> SplitNode<N, H> {
         n
     }
 
-    /// The children whose content box the beam may meet, into `waiting`
+    /// The children whose content box the beam may meet, waiting in `cells`
     /// with their distance bounds, four lanes at a time.
     #[inline(always)]
     fn beam_children<L: Lanes<4, f64> + Add<Output = L>>(&self, beam: &Beam, cells: &mut BeamCells) {

@@ -17,6 +17,7 @@
 //! shrunk by more than its rounding.
 
 use super::Aabb;
+use super::octree::Mailbox;
 use super::simd::{F64x2x2, Lanes};
 use crate::render::geometry::polyhedron::Isa;
 use glam::DVec3;
@@ -181,10 +182,10 @@ pub struct BeamCells {
     waiting: Vec<(f64, u32, u32)>,
     /// `(bound, object)`, bounds non-decreasing.
     found: Vec<(f64, u32)>,
-    /// Per object, the query it was last found by (for structures that
-    /// list an object in several cells).
-    stamps: Vec<u32>,
-    current: u32,
+    /// Which objects this query has met (for structures that list an
+    /// object in several cells): its own, as the rays it serves shade in
+    /// between and their walks stamp the tree's.
+    met: Mailbox,
 }
 
 impl BeamCells {
@@ -208,10 +209,7 @@ impl BeamCells {
     /// Whether this query meets `object` for the first time (and marks it).
     #[inline(always)]
     pub fn first_meeting(&mut self, object: u32) -> bool {
-        let stamp = &mut self.stamps[object as usize];
-        let first = *stamp != self.current;
-        *stamp = self.current;
-        first
+        self.met.first_meeting(object)
     }
 }
 
@@ -248,15 +246,7 @@ impl BeamQuery {
         let c = &mut self.cells;
         c.waiting.clear();
         c.found.clear();
-        if c.stamps.len() < tree.stamped_objects() {
-            c.stamps.resize(tree.stamped_objects(), 0);
-        }
-        c.current = c.current.wrapping_add(1);
-        if c.current == 0 {
-            // After 2^32 queries old stamps could match again.
-            c.stamps.fill(0);
-            c.current = 1;
-        }
+        c.met.begin(tree.stamped_objects());
         if let Some((bound, root)) = tree.beam_root(&beam) {
             c.wait(bound, root);
         }

@@ -245,8 +245,9 @@ pub struct Mailbox {
 }
 
 impl Mailbox {
+    /// Starts a query over `objects` objects.
     #[inline(always)]
-    fn begin(&mut self, objects: usize) {
+    pub(super) fn begin(&mut self, objects: usize) {
         if self.stamps.len() < objects {
             self.stamps.resize(objects, 0);
         }
@@ -256,6 +257,16 @@ impl Mailbox {
             self.stamps.fill(0);
             self.current = 1;
         }
+    }
+
+    /// Whether the current query meets `object` for the first time (and
+    /// marks it met).
+    #[inline(always)]
+    pub(super) fn first_meeting(&mut self, object: u32) -> bool {
+        let stamp = &mut self.stamps[object as usize];
+        let first = *stamp != self.current;
+        *stamp = self.current;
+        first
     }
 }
 
